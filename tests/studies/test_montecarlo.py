@@ -17,6 +17,8 @@ from valvelib.studies.montecarlo import (
     HOLD_BAND,
     METRICS,
     MONTECARLO_METRICS,
+    N_SUB,
+    N_SUB_TOLERANCE,
     SEED_VARIABLE,
     SLIP_VELOCITY,
     MonteCarloResult,
@@ -58,6 +60,23 @@ def test_deterministic_and_independent_of_workers(small):
         np.testing.assert_array_equal(small.metrics[name], again.metrics[name])
     for name in VARIABLES:
         np.testing.assert_array_equal(small.variations[name], again.variations[name])
+
+
+def test_a_batch_runs_at_its_substeps(small):
+    assert small.n_sub == N_SUB and small.summary()["n_sub"] == N_SUB
+    ten = montecarlo(**SMALL, workers=1, n_sub=10)
+    assert ten.n_sub == 10
+    assert not np.array_equal(small.metrics["position_rms"], ten.metrics["position_rms"])
+
+
+@pytest.mark.slow  # 2 x 40 runs of 10 s
+def test_batch_substeps_agree_with_ten_substeps_within_the_tolerance():
+    args = {"scenario": "flow_steps", "n": 40, "duration": 10.0, "seed": 3, "progress": False}
+    coarse, fine = montecarlo(**args), montecarlo(**args, n_sub=10)
+    assert set(N_SUB_TOLERANCE) == set(METRICS)
+    for name, tol in N_SUB_TOLERANCE.items():
+        diff = np.abs(coarse.metrics[name] - fine.metrics[name].astype(float))
+        assert np.nanmax(diff) <= tol, name
 
 
 def test_process_pool_gives_the_same_numbers(small):
@@ -190,6 +209,7 @@ def test_summary_is_json_ready(small):
     ({"variations": {"cv": 1.5}}, "variations"),
     ({"n": 0}, "n must be"),
     ({"workers": 0}, "workers"),
+    ({"n_sub": 0}, "n_sub"),
     ({"executor": "gpu"}, "executor"),
     ({"design": "latin"}, "design"),
     ({"design": "sobol", "n": 6}, "power of 2"),

@@ -406,7 +406,8 @@ class FlowRun:
         """Rows of the logs."""
         return -(-self.setpoint.size // self.log_every)
 
-    def run(self, rng, *, rig_p=None, plant=None, m1_p=None, m2_p=None, out=None):
+    def run(self, rng, *, rig_p=None, plant=None, m1_p=None, m2_p=None, out=None,
+            n_sub=None):
         """Run the loop once; records given here replace the prepared ones (batch variants).
 
         Parameters
@@ -417,6 +418,9 @@ class FlowRun:
             Replacements for the rig record, the plant tuple, the p1 and p2 meter records.
         out : tuple, optional
             ``(log, xlog, mlog)`` arrays to fill (reused between runs of a batch).
+        n_sub : int, optional
+            Actuator substeps per control period, >= 1 (default the prepared
+            :attr:`n_sub`).
 
         Returns
         -------
@@ -433,7 +437,8 @@ class FlowRun:
             self.fc_tab, self.m1_p if m1_p is None else m1_p,
             self.m2_p if m2_p is None else m2_p, self.mf_p, self.setpoint, self.speed,
             self.faults, self.x0.copy(), self.q0, self.cm0.copy(), self.fm0.copy(), rng,
-            self.n_sub, self.fc_every, self.mf_every, self.log_every, self.ts, log, xlog, mlog)
+            self.n_sub if n_sub is None else n_sub, self.fc_every, self.mf_every,
+            self.log_every, self.ts, log, xlog, mlog)
         return log, xlog, mlog, int(rows)
 
     def empty_logs(self):

@@ -61,7 +61,8 @@ The result does not depend on the executor, the number of workers or the chunk s
 two calls with the same seed give identical arrays.
 
 Engine: each run is one call of the flow-loop kernel (:meth:`valvelib.sim.flow.FlowRun.run`,
-numba, ``nogil=True``) with the run's variant records (the rig's ``cv_scale``, the
+numba, ``nogil=True``) at :data:`N_SUB` actuator substeps per control period (see
+"Substeps" below) with the run's variant records (the rig's ``cv_scale``, the
 perturbed friction's record, the meters' biased records), followed by the numba metric
 kernel :func:`run_metrics` (into a :data:`MONTECARLO_METRICS` record, also ``nogil``).
 The runs go in chunks, each a picklable top-level task (:class:`ChunkTask`) that carries
@@ -70,6 +71,26 @@ worker that has not seen the scenario rebuilds it once and keeps it in a per-pro
 cache. So the default thread pool (``executor="thread"``: both cores, no pickling), a
 ``fork`` process pool (``"process"``) and any :class:`concurrent.futures.Executor`
 (a Dask cluster's ``Client.get_executor()``) run the same study.
+
+Substeps
+--------
+A batch integrates the actuator with :data:`N_SUB` = 1 substep per 1 ms control period
+(the single runs of :func:`valvelib.sim.flow.simulate_flow` keep 10), the fewest that meet
+the accuracy bar of the engine benchmark (``benchmarks/bench.py``: an RMS disk-angle
+error below 1e-4 rad against a converged solution), measured on the flow loop itself:
+with noise-free, unquantised instruments (so that two runs differ only by their
+substeps) the disk angle of a 10 s run at 1 substep lies 6.8e-7 rad RMS (0.007 encoder
+count, largest 0.09 count) from a run at 128 substeps in ``flow_steps``, 7e-8 rad in
+``flow_hold`` and 2.6e-5 rad RMS (largest 5.9 counts, where the closing valve chokes) in
+``flow_steps_down``; at 10 substeps the same figures are ten times smaller (first order).
+The per-run metrics then agree with a batch at 10 substeps within
+:data:`N_SUB_TOLERANCE`: twice the largest per-run difference of two converged
+discretisations, 10 and 20 substeps (over 1000 runs of 10 s of ``flow_steps`` for each of
+the seeds 0 and 1). A run is a noisy, quantised feedback loop with stick-slip, so ANY
+change of the plant's trajectory (also 10 -> 20 substeps) moves single readings across an
+encoder count and a run's metrics by that much; the distributions do not move (their
+p50 and p95 shift by less than 3 % of the metric's spread over the runs).
+``montecarlo(..., n_sub=10)`` runs the engine's default instead (about 1.7 times slower).
 
 Metrics per run (arrays of length n in :attr:`MonteCarloResult.metrics`):
 ``flow_prediction_rms_pct`` / ``flow_prediction_max_pct`` / ``flow_prediction_bias_pct``
@@ -104,6 +125,8 @@ from ..core.validate import check_in_range, check_int_at_least, check_nonnegativ
 from ..sim.flow import INVALID_FOR_EQ4, FlowRun
 
 __all__ = [
+    "N_SUB",
+    "N_SUB_TOLERANCE",
     "VARIATION_DEFAULTS",
     "DESIGNS",
     "METRICS",
@@ -128,6 +151,29 @@ VARIATION_DEFAULTS = {"friction": 0.30, "cv": 0.10, "pressure_bias": 1250.0,
 
 #: The designs of :func:`montecarlo`.
 DESIGNS = ("random", "sobol")
+
+#: Actuator substeps per control period of a batch (see "Substeps" in the module
+#: docstring) [1].
+N_SUB = 1
+
+#: Largest per-run difference of each metric between a batch at :data:`N_SUB` and one at
+#: 10 substeps that counts as agreement (same seed and variations): twice what 10 and 20
+#: substeps differ by over 1000 runs of ``flow_steps`` (largest of the seeds 0 and 1) [unit
+#: of the metric]. For comparison, the metrics' spread over the runs (standard deviation):
+#: 2.8, 3.4 and 5.8 % of reading, 2.2e-4 and 3.1e-3 rad, 0.42 % of full scale, 1.0e-4 rad,
+#: 0.45 s.
+N_SUB_TOLERANCE = {
+    "flow_prediction_rms_pct": 0.018,
+    "flow_prediction_max_pct": 0.21,
+    "flow_prediction_bias_pct": 0.017,
+    "position_rms": 8.5e-4,
+    "position_max": 0.017,
+    "flow_tracking_rms_pct_fs": 0.22,
+    "hold_p2p": 2.3e-3,
+    "hold_slips": 0.0,
+    "hold_time": 3.2,
+    "n_valid": 0.0,
+}
 
 #: The scalar variables of the groups that do not depend on the plant: Cv scale [1], meter
 #: offsets [Pa], noise factor [1]. The ``friction`` group holds ``friction_<name>`` for each
@@ -578,6 +624,8 @@ class MonteCarloResult:
         Whether the Sobol' design also supports second-order indices.
     executor : str
         The executor the batch ran on (informative).
+    n_sub : int
+        Actuator substeps per control period of the runs [1].
     """
 
     scenario: str
@@ -597,6 +645,7 @@ class MonteCarloResult:
     problem: dict | None = None
     second_order: bool = False
     executor: str = "thread"
+    n_sub: int = N_SUB
     _indices: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
@@ -737,7 +786,8 @@ class MonteCarloResult:
         """Deterministic JSON-able summary: percentiles, and for a Sobol' design the
         indices with their intervals and the dominant factor of each metric."""
         out = {"scenario": self.scenario, "design": self.design, "n_runs": self.n,
-               "duration_s": self.duration, "seed": self.seed, "ranges": dict(self.ranges)}
+               "duration_s": self.duration, "seed": self.seed, "n_sub": self.n_sub,
+               "ranges": dict(self.ranges)}
         out["flow_prediction_error_pct"] = self.percentiles("flow_prediction_rms_pct")
         out["flow_prediction_max_error_pct"] = self.percentiles("flow_prediction_max_pct")
         out["position_error_rms_rad"] = self.percentiles("position_rms")
@@ -894,6 +944,8 @@ class ChunkTask:
         Start-up time left out of the metrics [s].
     window : int
         Logged rows per flow-meter window.
+    n_sub : int
+        Actuator substeps per control period.
     """
 
     key: tuple
@@ -904,6 +956,7 @@ class ChunkTask:
     dp_min: float
     skip: float
     window: int
+    n_sub: int = N_SUB
 
     def __len__(self):
         return int(self.keys.size)
@@ -940,7 +993,7 @@ def run_chunk(task: ChunkTask) -> np.ndarray:
     logs = run.empty_logs()
     for i in range(len(task)):
         seq = np.random.SeedSequence(task.seed, spawn_key=(int(task.keys[i]),))
-        log, xlog, _, nrows = run.run(np.random.default_rng(seq), out=logs,
+        log, xlog, _, nrows = run.run(np.random.default_rng(seq), out=logs, n_sub=task.n_sub,
                                       **_variant(case, task.variations, i))
         run_metrics(log, np.ascontiguousarray(xlog[:, 0]), np.ascontiguousarray(xlog[:, 1]),
                     nrows, task.dp_min, task.skip, case.full_scale, _INVALID_MASK,
@@ -1002,7 +1055,7 @@ def _run_tasks(tasks, executor, workers, bar):
 # --------------------------------------------------------------------------- batch
 def montecarlo(scenario="flow_steps", n=1000, variations=None, seed=0, workers=2, progress=None,
                duration=None, skip=0.5, dp_min_fraction=0.1, chunk=None, executor="thread",
-               design="random", second_order=False):
+               design="random", second_order=False, n_sub=N_SUB):
     """Run variants of a flow-control scenario and collect per-run metrics.
 
     Parameters
@@ -1048,6 +1101,10 @@ def montecarlo(scenario="flow_steps", n=1000, variations=None, seed=0, workers=2
     second_order : bool
         Sobol' design only: also sample for second-order indices (``N·(2k + 2)`` runs;
         :attr:`SobolIndices.S2`). First and total order need only ``N·(k + 2)``.
+    n_sub : int
+        Actuator substeps per 1 ms control period, >= 1 (default :data:`N_SUB`, the
+        fewest that meet the accuracy bar of the module docstring; 10 is the engine's
+        default for single runs).
 
     Returns
     -------
@@ -1076,6 +1133,7 @@ def montecarlo(scenario="flow_steps", n=1000, variations=None, seed=0, workers=2
     n = check_int_at_least(n, "n", 1)
     seed = check_int_at_least(seed, "seed", 0)
     workers = check_int_at_least(workers, "workers", 1)
+    n_sub = check_int_at_least(n_sub, "n_sub", 1)
     skip = float(check_nonnegative(skip, "skip", "s"))
     dp_min_fraction = float(check_in_range(dp_min_fraction, "dp_min_fraction", 0.0, 1.0))
     _check_executor(executor)
@@ -1113,7 +1171,7 @@ def montecarlo(scenario="flow_steps", n=1000, variations=None, seed=0, workers=2
         spec = (case.name, case.duration, seed)
         key = ("scenario", *spec)
     tasks = [ChunkTask(key, spec, {v: a[i:i + chunk] for v, a in var.items()},
-                       keys[i:i + chunk], seed, dp_min, skip, window)
+                       keys[i:i + chunk], seed, dp_min, skip, window, n_sub)
              for i in range(0, runs, chunk)]
     with _CASES_LOCK:
         _CASES[key] = case
@@ -1133,7 +1191,7 @@ def montecarlo(scenario="flow_steps", n=1000, variations=None, seed=0, workers=2
                             wall_time=wall, workers=workers, groups=groups, design=design,
                             n_base=n if design == "sobol" else 0, problem=problem,
                             second_order=bool(second_order) and design == "sobol",
-                            executor=used)
+                            executor=used, n_sub=n_sub)
 
 
 def default_workers() -> int:
