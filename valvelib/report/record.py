@@ -536,21 +536,36 @@ def _blueprint_chunks(application_id: str, spec: tuple):
         return reader.stream(store=reader.blueprints()[0]).collect()
 
 
+@functools.lru_cache(maxsize=16)
+def _blueprint_stream(application_id: str, spec: tuple):
+    """The blueprint stream of one layout, made once per process and sent to every file.
+
+    Creating a stream and attaching its first sink waits for rerun's batcher (~3 ms); a
+    stream that exists takes a new memory sink in ~0.1 ms. Every file of one layout gets
+    the same blueprint store id, so the files of a run do not differ by it.
+    """
+    rr = _rr()
+    import rerun_bindings as bindings
+
+    return rr.RecordingStream._from_native(bindings.new_blueprint(
+        application_id=application_id, make_default=False, make_thread_default=False,
+        default_enabled=True))
+
+
 def _send_blueprint(rec, application_id: str, spec: tuple) -> None:
     """Send the blueprint of ``spec`` to ``rec`` as its default (not active) blueprint.
 
-    rerun's ``send_blueprint`` takes a memory recording of a blueprint stream; it is
-    filled with the cached chunks of the layout. Should that path fail (a rerun whose
-    internals differ), the blueprint is built and sent the ordinary way.
+    rerun's ``send_blueprint`` takes a memory recording of a blueprint stream; the
+    layout's stream (:func:`_blueprint_stream`) gets a new one, filled with the cached
+    chunks of the layout. Should that path fail (a rerun whose internals differ), the
+    blueprint is built and sent the ordinary way.
     """
     rr = _rr()
     try:
         import rerun_bindings as bindings
 
         chunks = _blueprint_chunks(application_id, spec)
-        stream = rr.RecordingStream._from_native(bindings.new_blueprint(
-            application_id=application_id, make_default=False, make_thread_default=False,
-            default_enabled=True))
+        stream = _blueprint_stream(application_id, spec)
         memory = stream.memory_recording()
         rr.send_chunks(chunks, recording=stream)
         bindings.send_blueprint(memory.storage, False, True, recording=rec.to_native())
@@ -833,6 +848,7 @@ class Recording:
             )
         )
         self._rec = None
+        self._memory = None
         self._result = None
         self._layout = None
         self._closed = False
@@ -842,16 +858,23 @@ class Recording:
 
     # -- lifecycle
     def open(self) -> Recording:
-        """Create the recording stream and start writing the file (``with`` does this)."""
+        """Create the recording stream (``with`` does this).
+
+        The stream writes to memory: its chunks are whole columnar batches already, so
+        rerun's batcher is off, and :meth:`close` encodes them and writes the file at once
+        (a file sink's writer thread and the batcher's flush tick cost more than the
+        data).
+        """
         if self._rec is not None or self._closed:
             raise RuntimeError("a Recording can be opened only once")
         rr = _rr()
         rec = rr.RecordingStream(
-            self.application_id, recording_id=self.recording_id, send_properties=False
+            self.application_id, recording_id=self.recording_id, send_properties=False,
+            batcher_config=rr.ChunkBatcherConfig.NEVER(),
         )
         rec.set_log_time_enabled(False)  # no wall-clock timeline
         rec.set_log_tick_enabled(False)
-        rec.save(self.path)
+        self._memory = rec.memory_recording()
         self._rec = rec
         rec.send_recording_name(self.scenario or self.path.stem)
         if self.params is not None:
@@ -859,9 +882,10 @@ class Recording:
         return self
 
     def close(self) -> Path:
-        """Send the blueprint and close the file (disconnect flushes it); returns its path.
+        """Send the blueprint, encode the recording and write the file; returns its path.
 
-        Idempotent.
+        The file is written to a temporary name beside ``path`` and renamed, so ``path``
+        never holds a partial recording. Idempotent.
         """
         if self._closed:
             return self.path
@@ -875,7 +899,14 @@ class Recording:
                     self._send_blueprint(has_error=self._error_logged)
         finally:
             if rec is not None:
-                rec.disconnect()
+                try:
+                    rec.flush()
+                    data = self._memory.storage.drain_as_bytes()
+                    tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+                    tmp.write_bytes(data)
+                    os.replace(tmp, self.path)
+                finally:
+                    rec.disconnect()
             self._closed = True
         return self.path
 
