@@ -344,6 +344,22 @@ class StepThenSineReference(Reference):
     def acceleration(self, t):
         return self._parts()[1].acceleration(t)
 
+    def sample(self, t):
+        """Value, velocity and acceleration at ``t`` (see :meth:`Reference.sample`), with
+        the sine's phase and sine evaluated once for all three (the same numbers)."""
+        t = np.asarray(t, dtype=float)
+        step, sine = self._parts()
+        ph, on = sine._phase(t)
+        sin = np.sin(ph)
+        w = 2.0 * math.pi * self.frequency
+        a = self.amplitude
+        value = step.value(t) + (0.0 + np.where(on, a * sin, 0.0))
+        return (
+            np.asarray(value, dtype=float) + 0.0 * t,
+            np.where(on, a * w * np.cos(ph), 0.0) + 0.0 * t,
+            np.where(on, -a * w * w * sin, 0.0) + 0.0 * t,
+        )
+
     def step_info(self):
         return (self.t_step, self.initial, self.final)
 
