@@ -7,7 +7,10 @@ with its true friction (LuGre bristles with seat, direction and bearing load), t
 with observer-based LuGre compensation (Eqs. 5-7), 10 s of a disk-angle step (0.4 -> 0.8 rad at
 0.5 s) followed by a 0.5 Hz, 0.1 rad sine from 5 s (:func:`benchmark_loop`):
 
-(a) ``valvelib.sim.position`` (1 ms control period, 10 plant substeps of 0.1 ms);
+(a) ``valvelib.sim.position`` (1 ms control period) at the fewest plant substeps per
+    period of :data:`SUBSTEP_LADDER` that reach the accuracy goal (the engine's
+    accuracy-matched setting, as python-control gets its loosest accurate tolerance), and
+    at the package's default of 10 substeps of 0.1 ms for comparison;
 (b) python-control: ``ct.interconnect`` of ``actuator.nlsys()`` and the controller's
     continuous-time ``nlsys()`` (:func:`valvelib.sim.position.closed_loop_nlsys`), solved by
     ``ct.input_output_response`` with ``solve_ivp_method`` RK45, LSODA and BDF; each at
@@ -21,9 +24,11 @@ with observer-based LuGre compensation (Eqs. 5-7), 10 s of a disk-angle step (0.
     ``input_output_response`` does) for (b).
 
 Accuracy is the RMS angle error of each method against its own reference; a method
-counts only if it is below 1e-4 rad (:data:`RMS_GOAL`). The encoder of the benchmark loop
-is ideal (no noise, no quantization) so that both the engine and its reference see the
-same measurements: the benchmark measures integration, not sensor models.
+counts only if it is below 1e-4 rad (:data:`RMS_GOAL`). The speed figures (real-time
+factor, ratio to python-control) compare the accuracy-matched settings of both. The
+encoder of the benchmark loop is ideal (no noise, no quantization) so that both the
+engine and its reference see the same measurements: the benchmark measures integration,
+not sensor models.
 
 Timing: wall-clock median of 5 runs for valvelib (after one warm-up run that loads the
 numba cache), fewer for python-control when one run is slow (the choice is printed);
@@ -47,7 +52,8 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -63,6 +69,8 @@ from valvelib.sim.position import closed_loop_nlsys, simulate
 __all__ = [
     "RMS_GOAL",
     "TOLERANCE_LADDER",
+    "SUBSTEP_LADDER",
+    "GOALS",
     "BenchLoop",
     "benchmark_loop",
     "run_valvelib",
@@ -87,6 +95,13 @@ RMS_GOAL = 1e-4
 TOLERANCE_LADDER = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 #: Methods of ``solve_ivp`` benchmarked through python-control.
 PC_METHODS = ("RK45", "LSODA", "BDF")
+#: Plant substeps per control period tried for the engine, fewest first [1].
+SUBSTEP_LADDER = (1, 2, 3, 4, 5, 6, 8, 10, 20)
+#: The figures ``make bench`` is judged by and their goals: real time [1] and ratio to
+#: python-control's fastest accurate solver [1] at least, Monte Carlo wall time [s] and
+#: recording overhead [%] at most.
+GOALS = {"realtime_factor": (">=", 2000.0), "speedup_vs_python_control": (">=", 150.0),
+         "montecarlo_1000x10s_wall_s": ("<=", 4.0), "recording_overhead_pct": ("<=", 10.0)}
 
 
 @dataclass(frozen=True)
@@ -116,9 +131,9 @@ class BenchLoop:
     dp: float = 20e3
     n_sub: int = 10
 
-    @property
+    @cached_property
     def theta0(self) -> float:
-        """Initial angle at rest [rad]."""
+        """Initial angle at rest [rad] (evaluated once, not in every timed run)."""
         return float(self.reference.value(0.0))
 
     @property
@@ -544,20 +559,36 @@ def compile_times() -> dict:
     }
 
 
-def machine_info() -> dict:
-    """Processor, core count and library versions of this machine."""
-    import control
-    import numba
-    import scipy
-
-    model = platform.processor() or ""
+def _cpu_model() -> str:
+    """The processor's model name (``/proc/cpuinfo``, else ``lscpu``, else ``platform``)."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:  # pragma: no cover - not Linux
+        pass
     try:
         lscpu = subprocess.run(["lscpu"], capture_output=True, text=True, timeout=10).stdout
         for line in lscpu.splitlines():
             if line.startswith("Model name:"):
-                model = line.split(":", 1)[1].strip()
+                return line.split(":", 1)[1].strip()
     except (OSError, subprocess.SubprocessError):  # pragma: no cover - no lscpu
         pass
+    return platform.processor() or "unknown processor"
+
+
+def machine_info() -> dict:
+    """Processor, core count and library versions of this machine.
+
+    ``machine`` is the one-line description (processor model of ``/proc/cpuinfo`` and the
+    cores this process may use) that bench.json puts beside every figure.
+    """
+    import control
+    import numba
+    import scipy
+
+    model = _cpu_model()
     try:
         nproc = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
@@ -568,7 +599,8 @@ def machine_info() -> dict:
         load = math.nan
     from valvelib import __version__
 
-    return {"cpu_model": model, "nproc": nproc, "platform": platform.platform(),
+    return {"machine": f"{model}, {nproc} cores", "cpu_model": model, "nproc": nproc,
+            "platform": platform.platform(),
             "python": platform.python_version(), "numpy": np.__version__,
             "scipy": scipy.__version__, "numba": numba.__version__,
             "control": control.__version__, "valvelib": __version__,
@@ -595,18 +627,77 @@ def _tune(loop, method, ref, ladder, log):
     return None, math.inf, math.inf, tries
 
 
-def _montecarlo_timing(duration, n, workers, log):
-    from valvelib.studies.montecarlo import montecarlo
+def _tune_substeps(loop, ref, ladder, log):
+    """Fewest substeps of ``ladder`` that meet RMS_GOAL; returns (n_sub, rms, tries).
+
+    None and the last error when none does.
+    """
+    tries = []
+    rms = math.inf
+    for n_sub in ladder:
+        rms = rms_error(run_valvelib(replace(loop, n_sub=n_sub)).theta, ref)
+        tries.append({"n_sub": n_sub, "rms": rms})
+        log(f"  {n_sub} substeps: RMS {rms:.3g} rad")
+        if rms < RMS_GOAL:
+            return n_sub, rms, tries
+    return None, rms, tries
+
+
+def _engine_row(loop, ref, repeat, label, log):
+    """Time the engine on ``loop`` (median of ``repeat`` after a warm-up) -> table row."""
+    run_valvelib(loop)  # warm-up (numba cache load)
+    wall, times, res = time_median(lambda: run_valvelib(loop), repeat)
+    rms = rms_error(res.theta, ref)
+    log(f"{label}, {loop.n_sub} substeps: median {wall * 1e3:.2f} ms of {repeat}, "
+        f"RMS {rms:.3g} rad")
+    return {"method": label, "tolerance": f"Ts 1 ms, {loop.n_sub} substeps",
+            "n_sub": loop.n_sub, "wall_s": wall, "times_s": times, "repeat": repeat,
+            "rms_rad": rms, "accurate": rms < RMS_GOAL,
+            "reference": "sampled-data Radau 1e-10"}
+
+
+def _montecarlo_timing(duration, n, workers, log, check_n_sub=10):
+    """Time ``montecarlo("flow_steps", n)`` on threads and on processes (its defaults).
+
+    Also checks that both executors give identical metrics, and for 10 s runs (what the
+    tolerances were made for) compares the per-run metrics with a batch at
+    ``check_n_sub`` substeps (the engine's default) against
+    :data:`valvelib.studies.montecarlo.N_SUB_TOLERANCE`.
+
+    Returns
+    -------
+    dict
+        ``wall_s`` per executor [s], ``n_sub``, ``executors_agree``, and ``check``: the
+        largest per-run difference of each metric from the ``check_n_sub`` batch, its
+        tolerance and whether every metric is within it.
+    """
+    from valvelib.studies.montecarlo import N_SUB_TOLERANCE, montecarlo
 
     montecarlo("flow_steps", n=2, duration=duration, workers=1, progress=False)  # warm-up
-    out = {}
+    walls, batches = {}, {}
     for executor in ("thread", "process"):
         mc = montecarlo("flow_steps", n=n, duration=duration, workers=workers,
                         executor=executor, progress=None)
-        out[executor] = mc.wall_time
-        log(f"  montecarlo {n} x {duration:g} s, {workers} {executor} workers: "
-            f"{mc.wall_time:.2f} s (p95 flow prediction error "
+        walls[executor], batches[executor] = mc.wall_time, mc
+        log(f"  montecarlo {n} x {duration:g} s, {workers} {executor} workers, {mc.n_sub} "
+            f"substeps: {mc.wall_time:.2f} s (p95 flow prediction error "
             f"{mc.percentiles()['p95']:.2f} % of reading)")
+    a, b = batches["thread"], batches["process"]
+    agree = all(np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True) for k in a.metrics)
+    out = {"wall_s": walls, "n_sub": a.n_sub, "executors_agree": agree}
+    if a.n_sub != check_n_sub and duration == 10.0:
+        ref = montecarlo("flow_steps", n=n, duration=duration, workers=workers,
+                         n_sub=check_n_sub, progress=None)
+        diffs = {}
+        for k, tol in N_SUB_TOLERANCE.items():
+            d = np.abs(a.metrics[k].astype(float) - ref.metrics[k].astype(float))
+            diffs[k] = {"max_abs_diff": float(np.nanmax(d)), "tolerance": tol,
+                        "within": bool(np.all(d[np.isfinite(d)] <= tol))}
+        ok = all(v["within"] for v in diffs.values())
+        out["check"] = {"n_sub": check_n_sub, "metrics": diffs, "within": ok}
+        log(f"  per-run metrics at {a.n_sub} vs {check_n_sub} substeps: "
+            f"{'within' if ok else 'OUTSIDE'} the tolerances "
+            f"({', '.join(k for k, v in diffs.items() if not v['within']) or 'all metrics'})")
     return out
 
 
@@ -629,7 +720,8 @@ def _recording_overhead(duration, log):
 
 def run_benchmark(duration=10.0, repeat=5, pc_repeat=None, mc_runs=1000, mc_duration=10.0,
                   workers=2, budget=600.0, methods=PC_METHODS, ladder=TOLERANCE_LADDER,
-                  cache=True, measure_compile=True, log=print) -> dict:
+                  substeps=SUBSTEP_LADDER, cache=True, measure_compile=True,
+                  log=print) -> dict:
     """Run the whole benchmark and return the report (what ``bench.json`` holds).
 
     Parameters
@@ -653,6 +745,8 @@ def run_benchmark(duration=10.0, repeat=5, pc_repeat=None, mc_runs=1000, mc_dura
         python-control ``solve_ivp`` methods.
     ladder : sequence of float
         rtol values tried per method, loosest first.
+    substeps : sequence of int
+        Plant substeps per period tried for the engine, fewest first.
     cache : bool
         Use/keep the on-disk reference cache.
     measure_compile : bool
@@ -680,14 +774,16 @@ def run_benchmark(duration=10.0, repeat=5, pc_repeat=None, mc_runs=1000, mc_dura
     for k, v in refs.items():
         log(f"  reference {k}: {'cached' if v['cached'] else 'computed'} "
             f"({v['wall_s']:.1f} s to compute)")
-    # (a) valvelib
-    run_valvelib(loop)  # warm-up (numba cache load)
-    vl_wall, vl_times, res = time_median(lambda: run_valvelib(loop), repeat)
-    vl_rms = rms_error(res.theta, refs["sampled"]["theta"])
-    rows = [{"method": "valvelib.sim.position", "tolerance": f"Ts 1 ms, {loop.n_sub} substeps",
-             "wall_s": vl_wall, "times_s": vl_times, "repeat": repeat, "rms_rad": vl_rms,
-             "accurate": vl_rms < RMS_GOAL, "reference": "sampled-data Radau 1e-10"}]
-    log(f"valvelib.sim.position: median {vl_wall * 1e3:.2f} ms of {repeat}, RMS {vl_rms:.3g} rad")
+    # (a) valvelib: the fewest substeps that meet the goal, and the package's default
+    ref = refs["sampled"]["theta"]
+    log("valvelib.sim.position: substep search ...")
+    n_sub, _, sub_tries = _tune_substeps(loop, ref, substeps, log)
+    matched = replace(loop, n_sub=n_sub if n_sub is not None else substeps[-1])
+    rows = [_engine_row(matched, ref, repeat, "valvelib.sim.position", log)]
+    rows[0]["tries"] = sub_tries
+    if matched.n_sub != loop.n_sub:
+        rows.append(_engine_row(loop, ref, repeat, "valvelib.sim.position (default)", log))
+    vl_wall, vl_rms = rows[0]["wall_s"], rows[0]["rms_rad"]
     # (b) python-control
     for method in methods:
         log(f"python-control {method}: tolerance search ...")
@@ -719,11 +815,14 @@ def run_benchmark(duration=10.0, repeat=5, pc_repeat=None, mc_runs=1000, mc_dura
     for row in rows:
         row["sim_per_wall"] = duration / row["wall_s"] if row["wall_s"] > 0 else math.inf
         row["ratio_to_valvelib"] = row["wall_s"] / vl_wall
-    accurate_pc = [r for r in rows[1:] if r["accurate"]]
+    accurate_pc = [r for r in rows if r["method"].startswith("python-control")
+                   and r["accurate"]]
     best = min(accurate_pc, key=lambda r: r["wall_s"]) if accurate_pc else None
     report["methods"] = rows
     report["valvelib_wall_s"] = vl_wall
     report["valvelib_rms_rad"] = vl_rms
+    report["valvelib_n_sub"] = matched.n_sub
+    report["valvelib_default_n_sub"] = loop.n_sub
     report["realtime_factor"] = duration / vl_wall
     report["python_control_best_method"] = best["method"] if best else None
     report["python_control_best_wall_s"] = best["wall_s"] if best else None
@@ -731,10 +830,11 @@ def run_benchmark(duration=10.0, repeat=5, pc_repeat=None, mc_runs=1000, mc_dura
     # Monte Carlo
     if mc_runs:
         log("Monte Carlo throughput ...")
-        mc = _montecarlo_timing(mc_duration, mc_runs, workers, log)
+        timing = _montecarlo_timing(mc_duration, mc_runs, workers, log)
+        mc = timing["wall_s"]
         best_ex = min(mc, key=mc.get)
         report["montecarlo"] = {"runs": mc_runs, "duration_s": mc_duration, "workers": workers,
-                                "wall_s": mc, "best_executor": best_ex}
+                                "best_executor": best_ex, **timing}
         key = f"montecarlo_{mc_runs}x{mc_duration:g}s_wall_s"
         report[key] = mc[best_ex]
         report.setdefault("montecarlo_1000x10s_wall_s", None)
@@ -748,40 +848,72 @@ def run_benchmark(duration=10.0, repeat=5, pc_repeat=None, mc_runs=1000, mc_dura
     report["recording_overhead_pct"] = rec["recording_overhead_pct"]
     if "compile" in report:
         report["numba_compile_s"] = report["compile"]["numba_compile_s"]
-    report["goals"] = {
-        "speedup_ge_100": bool(best and report["speedup_vs_python_control"] >= 100),
-        "realtime_ge_1000": report["realtime_factor"] >= 1000,
-        "montecarlo_le_10s": bool(report.get("montecarlo_1000x10s_wall_s") is not None
-                                  and report["montecarlo_1000x10s_wall_s"] <= 10.0),
-    }
+    report["goals"] = _goals(report)
     report["bench_wall_s"] = time.perf_counter() - start
     return report
 
 
+def _goals(report: dict) -> dict:
+    """Each figure of :data:`GOALS` with its goal, whether it is met and the machine."""
+    machine = report["machine"]["machine"]
+    out = {}
+    for key, (op, goal) in GOALS.items():
+        value = report.get(key)
+        met = value is not None and (value >= goal if op == ">=" else value <= goal)
+        out[key] = {"value": value, "goal": f"{op} {goal:g}", "met": bool(met),
+                    "machine": machine}
+    out["realtime_factor"].update(n_sub=report["valvelib_n_sub"],
+                                  rms_rad=report["valvelib_rms_rad"])
+    out["speedup_vs_python_control"].update(
+        n_sub=report["valvelib_n_sub"], python_control=report["python_control_best_method"])
+    if "montecarlo" in report:
+        out["montecarlo_1000x10s_wall_s"].update(
+            n_sub=report["montecarlo"]["n_sub"],
+            executor=report["montecarlo"]["best_executor"],
+            workers=report["montecarlo"]["workers"])
+    return out
+
+
 def format_table(report: dict) -> str:
     """The benchmark table as text (method, tolerance, wall, sim s / wall s, RMS, ratio)."""
-    head = (f"{'method':<26} {'tolerance':<24} {'wall [s]':>10} {'runs':>4} "
+    head = (f"{'method':<32} {'tolerance':<24} {'wall [s]':>10} {'runs':>4} "
             f"{'sim s/wall s':>12} {'RMS [rad]':>10} {'ok':>3} {'x valvelib':>10}")
     lines = [head, "-" * len(head)]
     for r in report["methods"]:
         wall = r["wall_s"]
         lines.append(
-            f"{r['method']:<26} {r['tolerance']:<24} "
+            f"{r['method']:<32} {r['tolerance']:<24} "
             f"{wall:>10.4g} {r.get('repeat', 0):>4d} {r['sim_per_wall']:>12.4g} "
             f"{r['rms_rad']:>10.2e} {'yes' if r['accurate'] else 'no':>3} "
             f"{r['ratio_to_valvelib']:>10.4g}")
     lines.append("")
+    goals = report.get("goals", {})
+
+    def goal(key):
+        g = goals.get(key)
+        return "" if g is None else f" (goal {g['goal']}: {'met' if g['met'] else 'NOT met'})"
+
+    n_sub = report.get("valvelib_n_sub")
     sp = report.get("speedup_vs_python_control")
-    lines.append(f"speed-up vs python-control's fastest accurate solver "
-                 f"({report.get('python_control_best_method')}): "
-                 f"{'n/a' if sp is None else f'{sp:.0f}x'} (goal >= 100x)")
-    lines.append(f"real-time factor of valvelib.sim.position: {report['realtime_factor']:.0f}x "
-                 f"(goal >= 1000x)")
+    lines.append(f"speed-up of valvelib.sim.position ({n_sub} substeps) vs python-control's "
+                 f"fastest accurate solver ({report.get('python_control_best_method')}): "
+                 f"{'n/a' if sp is None else f'{sp:.0f}x'}{goal('speedup_vs_python_control')}")
+    lines.append(f"real-time factor of valvelib.sim.position ({n_sub} substeps, RMS "
+                 f"{report['valvelib_rms_rad']:.2g} rad): {report['realtime_factor']:.0f}x"
+                 f"{goal('realtime_factor')}")
     mc = report.get("montecarlo_1000x10s_wall_s")
     if mc is not None:
-        lines.append(f"Monte Carlo 1000 x 10 s: {mc:.2f} s wall (goal <= 10 s)")
+        m = report["montecarlo"]
+        lines.append(f"Monte Carlo 1000 x 10 s ({m['n_sub']} substeps, {m['workers']} "
+                     f"{m['best_executor']} workers): {mc:.2f} s wall"
+                     f"{goal('montecarlo_1000x10s_wall_s')}")
+        check = m.get("check")
+        if check is not None:
+            lines.append(f"  per-run metrics vs {check['n_sub']} substeps: "
+                         f"{'within' if check['within'] else 'OUTSIDE'} their tolerances; "
+                         f"executors agree: {'yes' if m['executors_agree'] else 'NO'}")
     lines.append(f"recording overhead (record_run vs simulation): "
-                 f"{report['recording_overhead_pct']:.0f} %")
+                 f"{report['recording_overhead_pct']:.1f} %{goal('recording_overhead_pct')}")
     if "compile" in report:
         c = report["compile"]
         lines.append(f"numba compile (empty cache): position loop {c['numba_compile_s']:.1f} s, "
@@ -813,11 +945,13 @@ def _jsonable(obj):
 def main(argv=None) -> int:
     """Command line: ``python -m bench [--out reports/bench.json] [options]``.
 
-    bench.json keys: ``valvelib_wall_s``, ``python_control_best_wall_s``,
+    bench.json keys: ``valvelib_wall_s``, ``valvelib_n_sub`` (the engine's accuracy-matched
+    substeps), ``valvelib_rms_rad``, ``python_control_best_wall_s``,
     ``speedup_vs_python_control``, ``realtime_factor``, ``montecarlo_1000x10s_wall_s``,
     ``recording_overhead_pct``, ``numba_compile_s``, ``methods`` (one row per method with
-    its tolerance search), ``references``, ``compile``, ``montecarlo``, ``recording``,
-    ``machine``, ``goals``.
+    its tolerance or substep search), ``references``, ``compile``, ``montecarlo``,
+    ``recording``, ``machine``, ``goals`` (each figure of :data:`GOALS` with its goal,
+    whether it is met and the machine it was measured on).
     """
     ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__.split(
         "\n\n")[0])
@@ -832,6 +966,8 @@ def main(argv=None) -> int:
     ap.add_argument("--budget", type=float, default=600.0, help="soft time bound [s]")
     ap.add_argument("--methods", default=",".join(PC_METHODS),
                     help="python-control solve_ivp methods, comma separated")
+    ap.add_argument("--substeps", default=",".join(map(str, SUBSTEP_LADDER)),
+                    help="engine substeps per period tried, fewest first, comma separated")
     ap.add_argument("--no-cache", action="store_true", help="recompute the Radau references")
     ap.add_argument("--no-compile", action="store_true", help="skip the compile-time runs")
     args = ap.parse_args(argv)
@@ -841,6 +977,7 @@ def main(argv=None) -> int:
                                mc_duration=args.mc_duration, workers=args.workers,
                                budget=args.budget,
                                methods=tuple(m for m in args.methods.split(",") if m),
+                               substeps=tuple(int(n) for n in args.substeps.split(",") if n),
                                cache=not args.no_cache, measure_compile=not args.no_compile,
                                log=lambda s: print(s, file=sys.stderr, flush=True))
     except ValueError as exc:

@@ -5,7 +5,10 @@ import json
 import numpy as np
 import pytest
 from bench import (
+    GOALS,
     RMS_GOAL,
+    SUBSTEP_LADDER,
+    _tune_substeps,
     benchmark_loop,
     continuous_loop_rhs,
     continuous_reference,
@@ -65,6 +68,17 @@ def test_reference_is_sensitive_to_the_substeps(loop, sampled_ref):
     assert rms_error(coarse.theta, sampled_ref) > rms_error(fine.theta, sampled_ref)
 
 
+def test_substep_search_takes_the_fewest_substeps_that_meet_the_goal(loop, sampled_ref):
+    n_sub, rms, tries = _tune_substeps(loop, sampled_ref, SUBSTEP_LADDER, log=lambda s: None)
+    assert n_sub == tries[-1]["n_sub"] and rms < RMS_GOAL
+    assert all(t["rms"] >= RMS_GOAL for t in tries[:-1])
+
+
+def test_substep_search_reports_none_when_no_setting_meets_the_goal(loop, sampled_ref):
+    n_sub, rms, tries = _tune_substeps(loop, sampled_ref + 1.0, (1, 2), log=lambda s: None)
+    assert n_sub is None and rms > 0.5 and len(tries) == 2
+
+
 def test_python_control_converges_to_the_continuous_reference(loop):
     ref = continuous_reference(loop, rtol=1e-8, atol=1e-11)
     tight = rms_error(run_python_control(loop, "LSODA", 1e-6), ref)
@@ -101,5 +115,9 @@ def test_command_line_writes_the_report_keys(tmp_path, monkeypatch, capsys):
                 "machine", "methods"):
         assert key in report, key
     assert report["methods"][0]["method"] == "valvelib.sim.position"
+    assert report["valvelib_n_sub"] in SUBSTEP_LADDER
+    assert set(report["goals"]) == set(GOALS)
+    for goal in report["goals"].values():
+        assert "cores" in goal["machine"] and goal["goal"].startswith(("<=", ">="))
     assert "valvelib.sim.position" in capsys.readouterr().out
     assert "python-control RK45" in format_table(report)
