@@ -711,11 +711,19 @@ def _recording_overhead(duration, log):
         path = Path(tmp) / "flow_steps.rrd"
         rec_wall, _, _ = time_median(lambda: record_run(res, path), 3)
         size = path.stat().st_size
+        # The same signals without the layout the file carries (rerun's ~60 blueprint
+        # chunks): what the data costs alone.
+        data_wall, _, _ = time_median(lambda: record_run(res, path, blueprint=False), 3)
+        data_size = path.stat().st_size
     pct = rec_wall / sim_wall * 100.0
+    data_pct = data_wall / sim_wall * 100.0
     log(f"  flow_steps {duration:g} s: simulate {sim_wall * 1e3:.1f} ms, record_run "
-        f"{rec_wall * 1e3:.1f} ms ({pct:.0f} %, {size / 1e6:.2f} MB)")
+        f"{rec_wall * 1e3:.1f} ms ({pct:.0f} %, {size / 1e6:.2f} MB); without the layout "
+        f"{data_wall * 1e3:.1f} ms ({data_pct:.0f} %, {data_size / 1e6:.2f} MB)")
     return {"simulation_wall_s": sim_wall, "record_wall_s": rec_wall, "rrd_bytes": size,
-            "recording_overhead_pct": pct}
+            "recording_overhead_pct": pct, "record_without_layout_wall_s": data_wall,
+            "rrd_without_layout_bytes": data_size,
+            "recording_without_layout_overhead_pct": data_pct}
 
 
 def run_benchmark(duration=10.0, repeat=5, pc_repeat=None, mc_runs=1000, mc_duration=10.0,
@@ -914,6 +922,10 @@ def format_table(report: dict) -> str:
                          f"executors agree: {'yes' if m['executors_agree'] else 'NO'}")
     lines.append(f"recording overhead (record_run vs simulation): "
                  f"{report['recording_overhead_pct']:.1f} %{goal('recording_overhead_pct')}")
+    rec = report.get("recording") or {}
+    if "recording_without_layout_overhead_pct" in rec:
+        lines.append(f"  of which the data alone (blueprint=False): "
+                     f"{rec['recording_without_layout_overhead_pct']:.1f} %")
     if "compile" in report:
         c = report["compile"]
         lines.append(f"numba compile (empty cache): position loop {c['numba_compile_s']:.1f} s, "

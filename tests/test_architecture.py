@@ -129,13 +129,18 @@ def test_the_public_names_keep_working():
 
 
 def test_the_code_speaks_of_its_subject():
-    pattern = re.compile(r"\bissue[s]?[ -]?#?[0-9]+|\bthe issue\b", re.IGNORECASE)
+    pattern = re.compile(r"\bissue[s]?[ -]?#?[0-9]+|\bthe issue\b|_issue_|issue/",
+                         re.IGNORECASE)
+    root_dir = PACKAGE.parent
+    roots = [PACKAGE, root_dir / "notebooks", root_dir / "benchmarks", root_dir / "tests"]
+    files = [p for root in roots for p in root.rglob("*")] + [root_dir / "pyproject.toml"]
+    this = Path(__file__).resolve()  # holds the pattern itself
     hits = []
-    roots = [PACKAGE, PACKAGE.parent / "notebooks", PACKAGE.parent / "benchmarks"]
-    for root in roots:
-        for path in root.rglob("*"):
-            if path.suffix in (".py", ".ipynb") and "__pycache__" not in path.parts:
-                for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-                    if pattern.search(line) and "python-control issue" not in line:
-                        hits.append(f"{path.name}:{i}")
+    for path in files:
+        if (path.suffix not in (".py", ".ipynb", ".toml") or "__pycache__" in path.parts
+                or path.resolve() == this):
+            continue
+        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            if pattern.search(line) and "python-control issue" not in line:
+                hits.append(f"{path.name}:{i}")
     assert hits == []

@@ -30,7 +30,7 @@ def loop():
     return benchmark_loop(0.15, t_step=0.02, t_sine=0.1)
 
 
-def test_benchmark_loop_is_the_issue_loop():
+def test_benchmark_loop_is_a_step_then_sine_of_ten_seconds():
     loop = benchmark_loop()
     assert loop.duration == 10.0 and loop.controller.Ts == 1e-3 and loop.n_sub == 10
     assert loop.controller.friction_compensation
