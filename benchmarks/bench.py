@@ -479,15 +479,24 @@ def references(loop: BenchLoop, rtol: float = 1e-10, cache: bool = True, workers
     if todo:
         log(f"computing {len(todo)} Radau reference(s) at rtol {rtol:g} "
             f"(cached afterwards in {_cache_dir()}) ...")
-        jobs = [(loop, kind, rtol) for kind, _ in todo]
-        if workers > 1 and len(jobs) > 1:
-            import multiprocessing as mp
+        from valvelib.studies.montecarlo import progress_bar
 
-            with ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
-                                     mp_context=mp.get_context("fork")) as pool:
-                done = list(pool.map(_reference_job, jobs))
-        else:
-            done = [_reference_job(j) for j in jobs]
+        jobs = [(loop, kind, rtol) for kind, _ in todo]
+        with progress_bar(len(jobs), "Radau references", unit="reference") as bar:
+            if workers > 1 and len(jobs) > 1:
+                import multiprocessing as mp
+
+                with ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
+                                         mp_context=mp.get_context("fork")) as pool:
+                    done = []
+                    for d in pool.map(_reference_job, jobs):
+                        done.append(d)
+                        bar.update(1)
+            else:
+                done = []
+                for j in jobs:
+                    done.append(_reference_job(j))
+                    bar.update(1)
         for (kind, theta, wall), (_, path) in zip(done, todo, strict=True):
             out[kind] = {"theta": theta, "wall_s": wall, "cached": False, "path": str(path)}
             if cache:

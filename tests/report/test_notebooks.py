@@ -316,3 +316,22 @@ def test_design_report_of_an_example_valve_builds(tmp_path, capsys):
     assert sorted(p.name for p in (out / "runs").glob("*.rrd")) == [
         "valve_flow_steps.rrd", "valve_position_step.rrd"]
     assert str(ROOT) not in (out / "07-valve-design.html").read_text(encoding="utf-8")
+
+
+def test_a_valve_file_outside_the_checkout_is_named_by_its_file_name(tmp_path, monkeypatch):
+    params = nbformat.v4.new_code_cell("VALVE = None")
+    params.metadata["tags"] = ["parameters"]
+    cells = [nbformat.v4.new_markdown_cell("# 07 · Design"), params,
+             nbformat.v4.new_code_cell("print('name', open(VALVE).read().strip())")]
+    nb_dir = tmp_path / "checkout" / "notebooks"
+    nb_dir.mkdir(parents=True)
+    write_notebook(nb_dir / "07-design.ipynb", cells)
+    elsewhere = tmp_path / "plant" / "valves"
+    elsewhere.mkdir(parents=True)
+    (elsewhere / "mine.toml").write_text('name = "mine"\n')
+    monkeypatch.setattr(report, "mathjax_source", lambda: fake_mathjax(tmp_path / "mj"))
+    assert report.build_report(nb_dir, tmp_path / "out", valve=elsewhere / "mine.toml") == 0
+    page = (report.valve_report_dir(tmp_path / "out", elsewhere / "mine.toml")
+            / "07-design.html").read_text(encoding="utf-8")
+    assert 'name name = "mine"' in page                  # read from the valve's own folder
+    assert "mine.toml" in page and str(elsewhere) not in page

@@ -230,3 +230,14 @@ def test_hold_scenarios_rank_the_controllers():
     assert m["smc_lugre"]["hold_p2p_counts"] < 3.0               # reached 2.0
     assert m["smc_lugre"]["hold_p2p"] < m["smc"]["hold_p2p"] < m["pid"]["hold_p2p"]
     assert m["pid"]["hold_p2p_counts"] > 50
+
+
+def test_kappa_sets_the_flow_loops_compensation_fraction():
+    full = scenarios.run_scenario("flow_steps", duration=1.0, kappa=1.0)
+    half = scenarios.run_scenario("flow_steps", duration=1.0)
+    assert full.params["position_controller"]["kappa"] == 1.0
+    assert half.params["position_controller"]["kappa"] == 0.5
+    with pytest.raises(ValueError, match="kappa must be within"):
+        scenarios.run_scenario("flow_steps", duration=1.0, kappa=1.5)
+    with pytest.raises(ValueError, match="flow scenarios only"):
+        scenarios.run_scenario("position_step_smc", kappa=1.0)

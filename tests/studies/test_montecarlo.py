@@ -189,10 +189,11 @@ def test_run_metrics_matches_flow_result_statistics():
         assert res[0]["hold_p2p"] <= np.ptp(e) + 1e-15
 
 
-def test_percentiles_are_ordered(small):
+def test_percentiles_are_those_of_the_per_run_metric(small):
     p = small.percentiles("position_rms")
+    v = small.metrics["position_rms"]
     assert set(p) == {"p50", "p95", "p99"}
-    assert p["p50"] <= p["p95"] <= p["p99"]
+    assert [p[k] for k in ("p50", "p95", "p99")] == pytest.approx(np.percentile(v, [50, 95, 99]))
 
 
 def test_summary_is_json_ready(small):

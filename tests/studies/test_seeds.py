@@ -34,7 +34,7 @@ def synthetic():
 def test_summary_keys_and_values(synthetic):
     s = synthetic.summary()
     assert set(s) == {"a", "b"}
-    assert set(s["a"]) == {"p50", "p95", "min", "max", "n_seeds", "unit"}
+    assert set(s["a"]) == {"p50", "p95", "tail", "min", "max", "n_seeds", "unit"}
     assert s["a"]["p50"] == 3.0 and s["a"]["min"] == 1.0 and s["a"]["max"] == 100.0
     assert s["a"]["p95"] == pytest.approx(np.percentile([1, 2, 3, 4, 100], 95))
     assert s["a"]["n_seeds"] == 5 and s["a"]["unit"] == "N·m" and s["b"]["unit"] == ""
@@ -48,6 +48,42 @@ def test_percentile_ignores_nan(synthetic):
     assert synthetic.scatter("a") == pytest.approx(synthetic.percentile("a", 95) - 3.0)
     empty = SeedStudy("nan", np.arange(2), {"x": [np.nan, np.nan]})
     assert math.isnan(empty.percentile("x", 50))
+
+
+def test_p95_of_a_signed_error_is_of_its_magnitude():
+    st = SeedStudy("signed", np.arange(5), {"e": [-5.0, -4.0, -3.0, -2.0, 1.0]}, tails={"e": "abs"})
+    s = st.summary()["e"]
+    assert s["p50"] == -3.0 and s["tail"] == "abs"
+    assert s["p95"] == pytest.approx(np.percentile([5, 4, 3, 2, 1], 95))  # not the good tail
+    assert st.scatter("e") == pytest.approx(np.percentile([5, 4, 3, 2, 1], 95) - 3.0)
+
+
+def test_p95_of_a_fit_quality_is_its_lower_tail():
+    st = SeedStudy("fit", np.arange(5), {"r2": [0.9, 0.99, 0.995, 0.999, 0.9999]},
+                   tails={"r2": "lower"})
+    assert st.summary()["r2"]["p95"] == pytest.approx(np.percentile(st["r2"], 5))
+    assert st.worst("r2") < st.percentile("r2", 50)
+
+
+def test_tails_are_checked():
+    with pytest.raises(ValueError, match=r"tails\['x'\] must be one of"):
+        SeedStudy("bad", np.arange(2), {"x": [1.0, 2.0]}, tails={"x": "both"})
+    with pytest.raises(ValueError, match="unknown metric 'y'"):
+        SeedStudy("bad", np.arange(2), {"x": [1.0, 2.0]}, tails={"y": "abs"})
+
+
+def test_reproduces_holds_within_the_reference_scatter_either_way(synthetic):
+    p50, p95 = synthetic.percentile("a", 50), synthetic.worst("a")
+    spread = p95 - p50
+    assert synthetic.reproduces("a", p50, p95)
+    assert synthetic.reproduces("a", p50 + 0.9 * spread, p95 - 0.9 * spread, k=2.0)
+    assert synthetic.reproduces("a", p50 + 0.4 * spread, p95 + 0.4 * spread)
+    with pytest.raises(AssertionError, match="the reference"):
+        synthetic.reproduces("a", p50 - 2.0 * spread, p95 - 2.0 * spread)  # got worse
+    with pytest.raises(AssertionError):
+        synthetic.reproduces("a", p50 + 2.0 * spread, p95 + 2.0 * spread)  # got better
+    with pytest.raises(ValueError, match="k must be"):
+        synthetic.reproduces("a", p50, p95, k=0.0)
 
 
 def test_one_value_per_seed_is_required():

@@ -14,7 +14,9 @@ __all__ = ["plot_seed_study"]
 
 
 def plot_seed_study(study, metrics=None, title: str | None = None, reference=None) -> Figure:
-    """Per-seed values of each metric, with the median and the 95th percentile.
+    """Per-seed values of each metric, with the median and the p95 on the metric's bad
+    side (:meth:`~valvelib.studies.seeds.SeedStudy.worst`: ± the p95 of the magnitude for a
+    signed error, the 5th percentile for a fit quality).
 
     Parameters
     ----------
@@ -38,9 +40,15 @@ def plot_seed_study(study, metrics=None, title: str | None = None, reference=Non
     for ax, name in zip(axes, names, strict=False):
         v = study[name]
         ax.plot(study.seeds, v, "o", ms=4, color="tab:blue", label="one seed")
-        p50, p95 = study.percentile(name, 50), study.percentile(name, 95)
+        p50, p95 = study.percentile(name, 50), study.worst(name, 95)
+        tail = study.tail(name)
         ax.axhline(p50, color="tab:green", lw=1.2, label=f"median {p50:.4g}")
-        ax.axhline(p95, color="tab:red", lw=1.2, ls="-.", label=f"p95 {p95:.4g}")
+        if tail == "abs":  # the worst 5 % on either side of zero
+            ax.axhline(p95, color="tab:red", lw=1.2, ls="-.", label=f"p95 of |value| {p95:.4g}")
+            ax.axhline(-p95, color="tab:red", lw=1.2, ls="-.")
+        else:
+            label = "p5 (worst 5 %)" if tail == "lower" else "p95"
+            ax.axhline(p95, color="tab:red", lw=1.2, ls="-.", label=f"{label} {p95:.4g}")
         if name in reference:
             ax.axhline(reference[name], color="k", lw=1.0, ls="--",
                        label=f"reference {reference[name]:.4g}")

@@ -212,6 +212,14 @@ CLAIMS: list[Claim] = [
           "{:.2f} / {:.2f} % of reading", "one Cv factor from three openings"),
     Claim("beyond", "Monte Carlo members that hunt (friction ±30 %, flow held 20 s)",
           "(not in the paper)", "robustness.hold.hunting_fraction", "{:.1%}"),
+    Claim("beyond", "the price of κ = 0.5 while the flow is trimmed: settled position error, "
+          "κ = 0.5 / κ = 1", "(not in the paper)",
+          "kappa_price.kappa_0p5.position_error_mrad|kappa_price.kappa_1.position_error_mrad",
+          "{:.2f} / {:.2f} mrad RMS", "the disk follows slow trims in stick-slip steps; "
+          "κ = 1 hunts on a plant whose σ0 is below the model's"),
+    Claim("beyond", "the same: true-flow ripple, κ = 0.5 / κ = 1", "(not in the paper)",
+          "kappa_price.kappa_0p5.flow_ripple_pct_fs|kappa_price.kappa_1.flow_ripple_pct_fs",
+          "{:.2f} / {:.2f} % of full scale", "the flow prediction is the same for both"),
 ]
 
 
@@ -440,7 +448,7 @@ def _forget_figures(out_dir: Path, stem: str) -> None:
 
 
 def execute_notebook(path, out_dir, kernel: str = "valvelib", timeout: int = 900,
-                     parameters: dict | None = None) -> Path:
+                     parameters: dict | None = None, workdir=None) -> Path:
     """Execute one notebook headless and write ``<out_dir>/<name>.html``.
 
     Parameters
@@ -457,6 +465,9 @@ def execute_notebook(path, out_dir, kernel: str = "valvelib", timeout: int = 900
         Values for the notebook's cell tagged ``parameters``, injected after it by
         papermill (``papermill.parameterize.parameterize_notebook``), e.g. ``{"VALVE":
         "/path/to/valve.toml"}``.
+    workdir : path-like, optional
+        The kernel's working folder (default: the notebook's folder); relative paths in
+        ``parameters`` are read from it.
 
     Returns
     -------
@@ -498,7 +509,9 @@ def execute_notebook(path, out_dir, kernel: str = "valvelib", timeout: int = 900
     failure = None
     try:
         client = NotebookClient(nb, kernel_name=kernel, timeout=timeout,
-                                resources={"metadata": {"path": str(path.parent.resolve())}})
+                                resources={"metadata": {"path": str(
+                                    Path(workdir).resolve() if workdir is not None
+                                    else path.parent.resolve())}})
         log_dir = out_dir / "logs"
         log_dir.mkdir(exist_ok=True)
         try:
@@ -584,6 +597,11 @@ def _claim_row(claim: Claim, summary: dict) -> str:
         med = [_Num(v["p50"] * claim.scale) for v in values]
         shown = html.escape(claim.fmt.format(*med))
         p95 = html.escape(claim.fmt.format(*(_Num(v["p95"] * claim.scale) for v in values)))
+        tail = {v.get("tail", "upper") for v in values}
+        if tail == {"abs"}:
+            p95 = f"|&middot;| {p95}"
+        elif tail == {"lower"}:
+            p95 = f"p5 {p95}"
         n = values[0].get("n_seeds")
         if n:
             p95 += f" <span class='meta'>({int(n)} seeds)</span>"
@@ -658,6 +676,15 @@ def _gallery(out_dir: Path, pages: list[Path]) -> str:
     return "\n".join(parts) or "<p>none</p>"
 
 
+def _reproduce(stem: str) -> str:
+    """How a recording is made again: its scenario's command, or the notebook that ran it."""
+    from ..sim.scenarios import SCENARIOS
+
+    if stem in SCENARIOS:
+        return f"<code>valvelib simulate {html.escape(stem)}</code>"
+    return "the design notebook (07) of this report, on the report's valve file"
+
+
 def _run_list(out_dir: Path) -> str:
     runs = sorted((out_dir / "runs").glob("*.rrd"))
     if not runs:
@@ -665,11 +692,13 @@ def _run_list(out_dir: Path) -> str:
     rows = "\n".join(
         f'<tr><td><a href="runs/{html.escape(r.name)}">{html.escape(r.name)}</a></td>'
         f"<td>{r.stat().st_size / 1e6:.1f} MB</td>"
-        f"<td><code>make view RUN={html.escape(r.stem)}</code></td></tr>" for r in runs)
+        f"<td><code>make view RUN={html.escape(r.stem)}</code></td>"
+        f"<td>{_reproduce(r.stem)}</td></tr>" for r in runs)
     return ("<p>Each file is a <a href=\"https://rerun.io\">rerun</a> recording with its "
             "own layout; <code>make view</code> opens them all (on a machine without a "
             "display it prints the command and the browser URL).</p>"
-            "<table><tr><th>recording</th><th>size</th><th>open it with</th></tr>"
+            "<table><tr><th>recording</th><th>size</th><th>open it with</th>"
+            "<th>made again by</th></tr>"
             f"{rows}</table>")
 
 
@@ -732,10 +761,12 @@ identification and control code sees only what the virtual instruments record.</
 <h2>The paper's numbers beside the reproduction</h2>
 <p>Each headline number is a statistic over seeds: every seed is another run of the whole chain
 (Cv bench, torque rig, drive test, pipe loop), with other instrument units and other noise. The
-reproduced column is the median, beside it the 95th percentile; single values are of the reference
-seed or not random. Angles in mrad, flows in % of the flow meter's reading; the deviation is the
-median minus the paper's value (and that difference in % of it). The truth column says where the
-virtual rig's truth and the fitted or identified model differ.</p>
+reproduced column is the median, beside it the 95th percentile on the bad side: of the magnitude
+for a signed error (marked |&middot;|), the 5th percentile for a fit quality such as R² (marked
+p5); single values are of the reference seed or not random. Angles in mrad, flows in % of the
+flow meter's reading; the deviation is the median minus the paper's value (and that difference
+in % of it). The truth column says where the virtual rig's truth and the fitted or identified
+model differ.</p>
 <table><tr><th>where</th><th>quantity</th><th>paper</th><th>reproduced (median)</th>
 <th>p95</th><th>deviation</th><th>truth vs model</th><th>note</th></tr>
 {rows}</table>"""
@@ -785,7 +816,7 @@ def valve_report_dir(out, valve) -> Path:
 
 
 def build_report(notebooks="notebooks", out="reports", kernel="valvelib", only=None,
-                 valve=None) -> int:
+                 valve=None, progress=None) -> int:
     """Execute the notebooks into ``out`` and write its index (``make report``).
 
     With ``valve`` (a valve file), the design report of that valve: the notebooks of
@@ -804,6 +835,10 @@ def build_report(notebooks="notebooks", out="reports", kernel="valvelib", only=N
         Notebook stems (or their NN prefixes) to run; the others' pages are kept.
     valve : str or Path, optional
         A valve file (TOML): build that valve's design report instead.
+    progress : bool or None
+        A progress bar over the notebooks (``tqdm``; None: on a terminal, off under CI,
+        see :func:`valvelib.studies.montecarlo.progress_bar`). A line per notebook is
+        printed either way.
 
     Returns
     -------
@@ -813,7 +848,7 @@ def build_report(notebooks="notebooks", out="reports", kernel="valvelib", only=N
     """
     nb_dir, out_dir = Path(notebooks), Path(out)
     notebooks = sorted(nb_dir.glob("[0-9][0-9]-*.ipynb"))
-    parameters, design = None, None
+    parameters, design, workdir = None, None, None
     if valve is not None:
         valve = Path(valve).resolve()
         if not valve.is_file():
@@ -821,12 +856,15 @@ def build_report(notebooks="notebooks", out="reports", kernel="valvelib", only=N
             return 1
         out_dir = valve_report_dir(out, valve)
         notebooks = [n for n in notebooks if n.stem[:2] in DESIGN_NOTEBOOKS]
-        # the notebooks run in their folder: a valve file of this checkout is named
-        # relative to it, so that the page shows no local folder
+        # the page shows no local folder: a valve file of this checkout is named relative
+        # to the notebooks' folder (where they run); any other runs in the valve file's
+        # own folder and is named by its file name alone
         here = nb_dir.resolve()
-        rel = os.path.relpath(valve, here)
-        shown = rel if os.path.commonpath([valve, here.parent]) == str(here.parent) else str(valve)
-        parameters, design = {"VALVE": shown}, valve
+        if os.path.commonpath([valve, here.parent]) == str(here.parent):
+            parameters, workdir = {"VALVE": os.path.relpath(valve, here)}, None
+        else:
+            parameters, workdir = {"VALVE": valve.name}, valve.parent
+        design = valve
     if only:
         notebooks = [n for n in notebooks if n.stem in only or n.stem[:2] in only]
     if not notebooks:
@@ -842,17 +880,25 @@ def build_report(notebooks="notebooks", out="reports", kernel="valvelib", only=N
     if not only:
         _clean(out_dir)
     install_mathjax(out_dir, mathjax)
+    from ..studies.montecarlo import progress_bar
+
     pages, t_all = [], time.perf_counter()
-    for i, nb in enumerate(notebooks, 1):
-        print(f"[{i}/{len(notebooks)}] {nb.name} ...", end=" ", flush=True)
-        t0 = time.perf_counter()
-        try:
-            pages.append(execute_notebook(nb, out_dir, kernel, parameters=parameters))
-        except NotebookFailed as exc:
-            print("FAILED", flush=True)
-            print(f"report: {exc}", file=sys.stderr)
-            return 1
-        print(f"ok ({time.perf_counter() - t0:.1f} s)", flush=True)
+    # a bar on a terminal (off under CI); one line per notebook either way
+    with progress_bar(len(notebooks), "report", progress=progress, unit="notebook",
+                      file=sys.stdout) as bar:
+        for i, nb in enumerate(notebooks, 1):
+            bar.set_postfix_str(nb.name, refresh=True)
+            t0 = time.perf_counter()
+            try:
+                pages.append(execute_notebook(nb, out_dir, kernel, parameters=parameters,
+                                              workdir=workdir))
+            except NotebookFailed as exc:
+                bar.write(f"[{i}/{len(notebooks)}] {nb.name} ... FAILED", file=sys.stdout)
+                print(f"report: {exc}", file=sys.stderr)
+                return 1
+            bar.write(f"[{i}/{len(notebooks)}] {nb.name} ... ok "
+                      f"({time.perf_counter() - t0:.1f} s)", file=sys.stdout)
+            bar.update(1)
     if only:
         pages = sorted(out_dir.glob("[0-9][0-9]-*.html"))
     index = write_index(out_dir, pages, valve=design)

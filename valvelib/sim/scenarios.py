@@ -25,6 +25,7 @@ the SMC + LuGre compensation, the SMC without compensation and the PID baseline.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -101,11 +102,11 @@ class FlowScenario:
 
     kind = "flow"
 
-    def run(self, duration=None, seed: int = 0, cv_test: str = "improved"):
+    def run(self, duration=None, seed: int = 0, cv_test: str = "improved", kappa=None):
         """Run it; returns its :class:`~valvelib.sim.flow.FlowResult` (see :func:`run_scenario`)."""
         seed = check_int_at_least(seed, "seed", 0)
         dur = _duration(self, duration)
-        rig, fc, inst, setpoint, speed, full_scale, pos = _flow_setup(self, seed, cv_test)
+        rig, fc, inst, setpoint, speed, full_scale, pos = _flow_setup(self, seed, cv_test, kappa)
         res = _simulate_flow(rig, fc, setpoint, dur, speed=speed, faults=self.faults, seed=seed,
                              instruments=inst, position_controller=pos, scenario=self.name)
         valve = commission_valve(seed, cv_test)
@@ -349,7 +350,7 @@ def _duration(sc, duration) -> float:
     return sc.duration if duration is None else float(check_positive(duration, "duration", "s"))
 
 
-def _flow_setup(sc: FlowScenario, seed: int, cv_test: str = "improved"):
+def _flow_setup(sc: FlowScenario, seed: int, cv_test: str = "improved", kappa=None):
     if cv_test not in CV_TESTS:
         raise ValueError(f"cv_test must be one of {sorted(CV_TESTS)} (got {cv_test!r})")
     rig = PipeLoop(**sc.rig)
@@ -359,6 +360,8 @@ def _flow_setup(sc: FlowScenario, seed: int, cv_test: str = "improved"):
     speed = sc.speed if np.ndim(sc.speed) == 0 else tuple(np.asarray(v, float) for v in sc.speed)
     valve = commission_valve(seed, cv_test)
     pos = default_position_controller(valve.actuator)
+    if kappa is not None:
+        pos = dataclasses.replace(pos, kappa=kappa)
     fc, inst = setup_flow_loop(rig, valve.cv_model, seed, position_controller=pos)
     return rig, fc, inst, setpoint, speed, full_scale, pos
 
@@ -388,7 +391,8 @@ def prepare_scenario_run(name: str, duration=None, seed: int = 0, cv_test: str =
     return run, full_scale, dur
 
 
-def run_scenario(name: str, duration=None, seed: int = 0, cv_test: str = "improved"):
+def run_scenario(name: str, duration=None, seed: int = 0, cv_test: str = "improved",
+                 kappa=None):
     """Run the scenario ``name`` and return its result.
 
     Parameters
@@ -402,6 +406,9 @@ def run_scenario(name: str, duration=None, seed: int = 0, cv_test: str = "improv
         test; the loop's instrument calibration and survey; the run's noise), >= 0.
     cv_test : {"improved", "paper"}
         The Cv test whose fit the flow controller uses.
+    kappa : float, optional
+        Flow scenarios: the fraction κ of the bristle force the disk's SMC takes from its
+        LuGre observer, within (0, 1] (default: the controller's, 0.5) [-].
 
     Returns
     -------
@@ -421,6 +428,10 @@ def run_scenario(name: str, duration=None, seed: int = 0, cv_test: str = "improv
     True
     """
     sc = _get(name)
-    if isinstance(sc, (FlowScenario, PositionScenario)):
+    if kappa is not None and not isinstance(sc, FlowScenario):
+        raise ValueError(f"kappa applies to flow scenarios only ({name!r} is not one)")
+    if isinstance(sc, FlowScenario):
+        return sc.run(duration=duration, seed=seed, cv_test=cv_test, kappa=kappa)
+    if isinstance(sc, PositionScenario):
         return sc.run(duration=duration, seed=seed, cv_test=cv_test)
     return sc.run(duration=duration, seed=seed)

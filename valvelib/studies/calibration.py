@@ -118,4 +118,4 @@ def calibration_study(n: int = 40, spread: float = 0.10, scenario: str = "flow_s
     units = dict(zip(names, ("1", "%", "% of reading", "% of reading", "% of reading",
                              "% of reading"), strict=True))
     return SeedStudy(f"in-situ calibration, vendor Cv ±{spread:.0%}", np.arange(n), values,
-                     units)
+                     units, {"factor_error_pct": "abs"})

@@ -33,11 +33,14 @@ from ..sim.commissioning import CV_TESTS, commission_valve
 from ..sim.scenarios import run_scenario
 from .montecarlo import progress_bar
 
-__all__ = ["SeedStudy", "N_SEEDS", "cv_fit_study", "identification_study", "position_study",
-           "flow_study"]
+__all__ = ["SeedStudy", "N_SEEDS", "TAILS", "cv_fit_study", "identification_study",
+           "position_study", "flow_study"]
 
 #: Seeds of the report's headline studies.
 N_SEEDS = 20
+
+#: The sides a metric can be worse on (:attr:`SeedStudy.tails`).
+TAILS = ("upper", "lower", "abs")
 
 _LUGRE = ("sigma0", "sigma1", "sigma2", "fc", "fs", "vs")
 
@@ -56,18 +59,30 @@ class SeedStudy:
         Metric name -> per-seed values [its unit].
     units : dict
         Metric name -> unit.
+    tails : dict
+        Metric name -> which side is worse (:data:`TAILS`): ``"upper"`` (the default: an
+        error or a cost, larger is worse), ``"lower"`` (a fit quality such as R², smaller
+        is worse) or ``"abs"`` (a signed error, larger magnitude is worse). The p95 of the
+        summary is taken on that side, so it always says "95 % of the seeds do at least
+        this well".
     """
 
     name: str
     seeds: np.ndarray
     values: dict
     units: dict = field(default_factory=dict)
+    tails: dict = field(default_factory=dict)
 
     def __post_init__(self):
         n = np.size(self.seeds)
         for k, v in self.values.items():
             if np.size(v) != n:
                 raise ValueError(f"values[{k!r}] must hold one value per seed ({n})")
+        for k, t in self.tails.items():
+            if k not in self.values:
+                raise ValueError(f"tails names an unknown metric {k!r}")
+            if t not in TAILS:
+                raise ValueError(f"tails[{k!r}] must be one of {TAILS} (got {t!r})")
 
     @property
     def n_seeds(self) -> int:
@@ -87,21 +102,83 @@ class SeedStudy:
         v = v[np.isfinite(v)]
         return float(np.percentile(v, q)) if v.size else math.nan
 
+    def tail(self, metric: str) -> str:
+        """Which side of ``metric`` is worse: ``"upper"``, ``"lower"`` or ``"abs"``."""
+        self[metric]
+        return self.tails.get(metric, "upper")
+
+    def worst(self, metric: str, q: float = 95.0) -> float:
+        """The value that ``q`` % of the seeds do at least as well as, on the metric's bad
+        side (:meth:`tail`): the q-th percentile of the values (``"upper"``), the
+        (100 − q)-th (``"lower"``) or the q-th of the magnitudes (``"abs"``) [its unit]."""
+        tail = self.tail(metric)
+        if tail == "lower":
+            return self.percentile(metric, 100.0 - q)
+        if tail == "abs":
+            v = np.abs(self[metric])
+            v = v[np.isfinite(v)]
+            return float(np.percentile(v, q)) if v.size else math.nan
+        return self.percentile(metric, q)
+
     def summary(self, metrics=None) -> dict:
-        """``{metric: {"p50", "p95", "min", "max", "n_seeds", "unit"}}`` [its unit]."""
+        """``{metric: {"p50", "p95", "tail", "min", "max", "n_seeds", "unit"}}`` [its unit].
+
+        ``p50`` is the median of the values (signed for a signed error), ``p95`` the value
+        95 % of the seeds do at least as well as (:meth:`worst`: of the magnitude for an
+        ``"abs"`` metric, the 5th percentile for a ``"lower"`` one).
+        """
         out = {}
         for k in self.values if metrics is None else metrics:
             v = self[k]
             v = v[np.isfinite(v)]
-            out[k] = {"p50": self.percentile(k, 50), "p95": self.percentile(k, 95),
+            out[k] = {"p50": self.percentile(k, 50), "p95": self.worst(k, 95),
+                      "tail": self.tail(k),
                       "min": float(v.min()) if v.size else math.nan,
                       "max": float(v.max()) if v.size else math.nan,
                       "n_seeds": self.n_seeds, "unit": self.units.get(k, "")}
         return out
 
     def scatter(self, metric: str) -> float:
-        """p95 − p50 of a metric: the scale a notebook's tolerance is sized to [its unit]."""
-        return self.percentile(metric, 95) - self.percentile(metric, 50)
+        """|p95 − p50| of a metric on its bad side (of the magnitudes for a signed error):
+        the scale a notebook's tolerance is sized to [its unit]."""
+        if self.tail(metric) == "abs":
+            v = np.abs(self[metric])
+            v = v[np.isfinite(v)]
+            return float(np.percentile(v, 95) - np.percentile(v, 50)) if v.size else math.nan
+        return abs(self.worst(metric, 95) - self.percentile(metric, 50))
+
+    def reproduces(self, metric: str, p50: float, p95: float, k: float = 1.0) -> bool:
+        """Whether the median and the p95 (:meth:`worst`) of ``metric`` are those of a
+        reference run, each within ``k`` times that run's scatter.
+
+        The tolerance is fixed by the reference (``|p95 − p50|``, of the magnitudes for an
+        ``"abs"`` metric), so a wider scatter today does not loosen it, and it is
+        two-sided: a number that moved is caught whichever way it moved.
+
+        Parameters
+        ----------
+        metric : str
+            A metric of the study.
+        p50, p95 : float
+            The reference run's median and p95 (as :meth:`summary` gives them) [its unit].
+        k : float
+            Tolerance in reference scatters, > 0 [1].
+
+        Raises
+        ------
+        AssertionError
+            If either number is outside its tolerance (the message gives both).
+        """
+        if not (math.isfinite(k) and k > 0):
+            raise ValueError(f"k must be a finite number > 0 (got {k!r})")
+        ref50 = abs(p50) if self.tail(metric) == "abs" else p50
+        tol = k * abs(p95 - ref50)
+        got50, got95 = self.percentile(metric, 50), self.worst(metric, 95)
+        if abs(got50 - p50) <= tol and abs(got95 - p95) <= tol:
+            return True
+        raise AssertionError(
+            f"{self.name}: {metric} p50 {got50:.6g} / p95 {got95:.6g}, the reference "
+            f"{p50:.6g} / {p95:.6g} ± {tol:.3g} ({k:g} × its scatter)")
 
     def as_dict(self) -> dict:
         """JSON-able: the seeds, the per-seed values and the summary."""
@@ -160,7 +237,7 @@ def cv_fit_study(n_seeds: int = N_SEEDS, cv_test: str = "improved",
     arr = np.array(rows)
     return SeedStudy(f"Eq. 2 fit, {cv_test} test", seeds,
                      {n: arr[:, i] for i, n in enumerate(names)},
-                     dict(zip(names, units, strict=True)))
+                     dict(zip(names, units, strict=True)), {"r_squared": "lower"})
 
 
 def identification_study(n_seeds: int = N_SEEDS, progress=None) -> SeedStudy:
@@ -187,8 +264,9 @@ def identification_study(n_seeds: int = N_SEEDS, progress=None) -> SeedStudy:
     names = tuple(f"{k}_error" for k in _LUGRE) + ("inertia_error", "damping_error",
                                                     "r_squared_static", "r_squared_dynamic")
     arr = np.array(rows)
+    tails = {n: ("lower" if n.startswith("r_squared") else "abs") for n in names}
     return SeedStudy("identification", seeds, {n: arr[:, i] for i, n in enumerate(names)},
-                     dict.fromkeys(names, "1"))
+                     dict.fromkeys(names, "1"), tails)
 
 
 def position_study(scenarios, n_seeds: int = N_SEEDS, metrics=None, skip: float = 2.5,
