@@ -36,6 +36,8 @@ CASES = [
     (friction._g_core, (1.0, L[0], L[3], L[4], L[5])),
     (friction._gprime_core, (0.01, L[0], L[3], L[4], L[5])),
     (friction._zdot_core, (0.01, 1e-4, L[0], L[3], L[4], L[5])),
+    (friction._bristle_core, (1e-4, 0.02, L[0], L[1])),
+    (friction._eq5_core, (1e-4, 0.02, -0.01, L[0], L[1], L[2])),
     (friction._force_core, (-0.01, -1e-4, *L)),
     (friction._steady_core, (0.05, L[0], L[2], L[3], L[4], L[5])),
     (friction._step_core, (1e-4, 0.03, 1e-4, L[0], L[3], L[4], L[5])),

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from valvelib.analysis import lugre_behaviours
 from valvelib.analysis.lugre_behaviours import (
     breakaway,
     breakaway_forces,
@@ -110,3 +111,16 @@ def test_bad_arguments_raise(call, match):
 def test_runs_are_deterministic():
     a, b = presliding(cycles=1), presliding(cycles=1)
     np.testing.assert_array_equal(a["mass/x"], b["mass/x"])
+
+
+def test_radau_reference_takes_its_force_from_the_friction_model(monkeypatch):
+    calls = []
+    force = lugre_behaviours.lugre_force
+
+    def spy(v, z, p):
+        calls.append(v)
+        return force(v, z, p)
+
+    monkeypatch.setattr(lugre_behaviours, "lugre_force", spy)
+    presliding(cycles=1, method="radau", n_out=50)
+    assert calls

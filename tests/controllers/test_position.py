@@ -6,9 +6,15 @@ import control as ct
 import numpy as np
 import pytest
 
+from valvelib.controllers import sliding_mode
 from valvelib.controllers.pid import PID_MEMORY, PID_PARAMETERS, PIDController
 from valvelib.controllers.position import COMMON_MEMORY, PositionController
-from valvelib.controllers.sliding_mode import SMC_MEMORY, SMC_PARAMETERS, SlidingModeController
+from valvelib.controllers.sliding_mode import (
+    SMC_MEMORY,
+    SMC_PARAMETERS,
+    SlidingModeController,
+    smc_compensation,
+)
 from valvelib.models.instruments import AngleSensor
 
 
@@ -250,3 +256,34 @@ def test_nominal_loop_margins_of_the_commissioned_smc(seed):
     # the full observer compensation (κ = 1) cancels the presliding spring: 0.5 dB
     full = loop_transfer(model, SlidingModeController(model=model, kappa=1.0))
     assert 20 * math.log10(ct.stability_margins(full)[0]) < 1.0
+
+
+# -- F̂: Eq. 5 on the observer's and the reference's bristle states ------------------------
+def test_compensation_blends_eq5_of_the_observer_and_the_reference():
+    from valvelib.models.friction import _eq5_core
+
+    s0, s1, s2 = 3e4, 70.0, 6.0
+    zh, zhd, zr, zrd, w = 1e-4, 0.02, -3e-4, 0.01, 0.05
+    observer, reference = _eq5_core(zh, zhd, w, s0, s1, s2), _eq5_core(zr, zrd, w, s0, s1, s2)
+    assert smc_compensation(1.0, zh, zhd, zr, zrd, w, s0, s1, s2) == observer
+    assert smc_compensation(0.0, zh, zhd, zr, zrd, w, s0, s1, s2) == reference
+    assert smc_compensation(0.25, zh, zhd, zr, zrd, w, s0, s1, s2) == pytest.approx(
+        0.25 * observer + 0.75 * reference, rel=1e-14)
+
+
+def test_continuous_twin_compensates_with_the_kernels_function(monkeypatch):
+    calls = []
+
+    def spy(*args):
+        calls.append(args)
+        return smc_compensation(*args)
+
+    monkeypatch.setattr(sliding_mode, "smc_compensation", spy)
+    smc = SlidingModeController()
+    x = np.array([0.5, 0.0, 1e-4, -2e-4])
+    tau = smc.nlsys().output(0.0, x, np.array([0.5, 0.1, 0.0, 0.5]))[0]
+    assert len(calls) == 1
+    kap, zh, _, zr, _, w, *sig = calls[0]
+    assert (kap, zh, zr, w) == (smc.kappa, 1e-4, -2e-4, 0.0)
+    assert sig == [smc.friction.sigma0, smc.friction.sigma1, smc.friction.sigma2]
+    assert np.isfinite(tau)

@@ -261,3 +261,14 @@ def test_shaft_friction_rejects_bad_parameters_naming_them(kwargs, name):
 
 def test_reexported_from_package():
     assert vl.LuGre is LuGre and vl.FrictionModel is FrictionModel
+
+
+def test_eq5_is_one_core_for_the_methods_and_the_kernels():
+    from valvelib.models.friction import _bristle_core, _eq5_core
+
+    v, z = 0.0013, 4e-6
+    p, ds = C.params(), np.empty(1)
+    f = _eq5_core(z, C.zdot(v, z), v, C.sigma0, C.sigma1, C.sigma2)
+    assert f == C.force(v, z) == lugre_force(v, z, p) == C.rates(np.array([z]), p, 0.0, v,
+                                                                 0.0, ds)
+    assert f == _bristle_core(z, ds[0], C.sigma0, C.sigma1) + C.sigma2 * v

@@ -143,7 +143,7 @@ def _mass_reference(p, mass, k_spring, v_pull, u_fun, t_end, t_eval, events=None
     def rhs(t, y):
         x, v, z = y
         zd = lugre_zdot(v, z, p)
-        f = s0 * z + s1 * zd + s2 * v
+        f = lugre_force(v, z, p)
         u = u_fun(t) + k_spring * (v_pull * t - x)
         return [v, (u - f) / mass, zd]
 

@@ -64,7 +64,7 @@ from numba import njit
 
 from ..core.blocks import Block, Field
 from ..core.validate import check_nonnegative
-from ..models.friction import LuGre, _relax_fast, lugre_zdot
+from ..models.friction import LuGre, _bristle_core, _relax_fast, lugre_zdot
 from ..models.instruments import AngleSensor
 from .position import (
     COMMON_MEMORY,
@@ -78,7 +78,8 @@ from .position import (
     nominal_parameters,
 )
 
-__all__ = ["SlidingModeController", "SMC_PARAMETERS", "SMC_MEMORY", "smc_update"]
+__all__ = ["SlidingModeController", "SMC_PARAMETERS", "SMC_MEMORY", "smc_update",
+           "smc_compensation"]
 
 #: Parameter record of :func:`smc_update`: gains, the nominal model and its LuGre friction.
 SMC_PARAMETERS = Block("SlidingModeController parameters", [
@@ -112,6 +113,21 @@ SMC_MEMORY = Block("SlidingModeController memory", [
     Field("fhat", "N·m", "friction compensation F̂"),
     Field("dhat", "N·m", "load-torque estimate d̂"),
 ])
+
+
+@njit(cache=True, inline="always")
+def smc_compensation(kappa, zh, zhd, zr, zrd, w, sigma0, sigma1, sigma2):
+    """The LuGre compensation F̂ = κ·(σ0·ẑ + σ1·ẑ̇) + (1 − κ)·(σ0·z_r + σ1·ż_r) + σ2·ω̂ [N·m].
+
+    Eq. 5 (:func:`valvelib.models.friction._bristle_core` for its bristle part) on the
+    observer's bristle state ``zh``, ``zhd`` and on that of the reference motion ``zr``,
+    ``zrd`` [rad, rad/s], blended by the fraction ``kappa`` [-], with the viscous part at
+    the velocity estimate ``w`` [rad/s]; σ0, σ1, σ2 the nominal LuGre parameters. The
+    discrete kernel :func:`smc_update` passes the period's means, the continuous
+    :meth:`SlidingModeController.nlsys` the instantaneous states.
+    """
+    return (kappa * _bristle_core(zh, zhd, sigma0, sigma1)
+            + (1.0 - kappa) * _bristle_core(zr, zrd, sigma0, sigma1) + sigma2 * w)
 
 
 @njit(cache=True)
@@ -195,9 +211,8 @@ def smc_update(y, r, rd, rdd, p, m):
         # F̂: the fraction κ of the bristle force from the observer, the rest from the
         # reference motion, and the viscous part at the measured velocity
         kap = c.kappa
-        fhat = (kap * (c.sigma0 * 0.5 * (zh + zn) + c.sigma1 * zhd)
-                + (1.0 - kap) * (c.sigma0 * 0.5 * (zr + zrn) + c.sigma1 * zrd)
-                + c.sigma2 * w)
+        fhat = smc_compensation(kap, 0.5 * (zh + zn), zhd, 0.5 * (zr + zrn), zrd, w,
+                                c.sigma0, c.sigma1, c.sigma2)
         if valid:
             q.zhat = zn
             q.zref = zrn
@@ -501,8 +516,8 @@ class SlidingModeController(PositionController):
                 zhd = lugre_zdot(w, zh, p) + corr
                 zrd = lugre_zdot(rd, zr, p)
                 fr = self.friction
-                v += (kap * (fr.sigma0 * zh + fr.sigma1 * zhd)
-                      + (1.0 - kap) * (fr.sigma0 * zr + fr.sigma1 * zrd) + fr.sigma2 * w)
+                v += smc_compensation(kap, zh, zhd, zr, zrd, w,
+                                      fr.sigma0, fr.sigma1, fr.sigma2)
             tau = min(max(v, -lim), lim)
             dd = -gam * sv + lam * (tau - v) if gam > 0.0 else 0.0
             return w, dd, zhd, zrd, tau

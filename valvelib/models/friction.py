@@ -22,9 +22,10 @@ classic examples of the 1995 paper use m, m/s and N. The friction ``F``
 *opposes* motion: it enters the equation of motion as ``J·ω̇ = τ − F``.
 
 One formula lives in one place: the scalar cores ``_g_core`` ... ``_step_core``
-and ``_gprime_core`` below. The numba kernels (``lugre_*``, taking the parameter record
-``p = LuGre().params()``) and the array-capable methods of :class:`LuGre` (numba
-ufuncs) both call these cores.
+and ``_gprime_core`` below (Eq. 5 in ``_bristle_core`` and ``_eq5_core``, which the
+controllers' compensation and the analyses call too). The numba kernels (``lugre_*``,
+taking the parameter record ``p = LuGre().params()``) and the array-capable methods of
+:class:`LuGre` (numba ufuncs) both call these cores.
 
 Friction models are pluggable: :class:`FrictionModel` is the small base class the
 actuator, the engines and the rigs use, and :class:`LuGre` is one implementation. A
@@ -122,10 +123,23 @@ def _zdot_core(v, z, sigma0, fc, fs, vs):
 
 
 @njit(cache=True, inline="always")
+def _bristle_core(z, zdot, sigma0, sigma1):
+    """The bristle part of Eq. 5, σ0·z + σ1·ż [force] (a given ż: Eq. 6, a step's mean
+    rate or an observer's)."""
+    return sigma0 * z + sigma1 * zdot
+
+
+@njit(cache=True, inline="always")
+def _eq5_core(z, zdot, v, sigma0, sigma1, sigma2):
+    """Eq. 5 for a given ż: F = σ0·z + σ1·ż + σ2·v [force]."""
+    return _bristle_core(z, zdot, sigma0, sigma1) + sigma2 * v
+
+
+@njit(cache=True, inline="always")
 def _force_core(v, z, sigma0, sigma1, sigma2, fc, fs, vs):
     """Eq. 5 with ż from Eq. 6: friction force opposing motion [force]."""
     zdot = _zdot_core(v, z, sigma0, fc, fs, vs)
-    return sigma0 * z + sigma1 * zdot + sigma2 * v
+    return _eq5_core(z, zdot, v, sigma0, sigma1, sigma2)
 
 
 @njit(cache=True, inline="always")
@@ -387,7 +401,7 @@ def lugre_advance(s, p, theta, omega, dp, h, inv_h):
         zss, em1 = _relax_fast(omega, h, q.sigma0, q.inv_sigma0, q.fc, q.dfs, q.inv_vs)
         z_new = z - (zss - z) * em1
     s[0] = z_new
-    return q.sigma0 * z_new + q.sigma1 * ((z_new - z) * inv_h)
+    return _bristle_core(z_new, (z_new - z) * inv_h, q.sigma0, q.sigma1)
 
 
 @njit(cache=True, inline="always")
@@ -419,7 +433,7 @@ def lugre_rates(s, p, theta, omega, dp, ds):
     q = p[0]
     zdot = _zdot_core(omega, s[0], q.sigma0, q.fc, q.fs, q.vs)
     ds[0] = zdot
-    return q.sigma0 * s[0] + q.sigma1 * zdot + q.sigma2 * omega
+    return _eq5_core(s[0], zdot, omega, q.sigma0, q.sigma1, q.sigma2)
 
 
 # ---------------------------------------------------------------------------
@@ -863,7 +877,7 @@ def valve_shaft_advance(s, p, theta, omega, dp, h, inv_h):
         zss, em1 = _relax_fast(omega, h, q.sigma0, q.inv_sigma0, fc, fs - fc, q.inv_vs)
         z_new = z - (zss - z) * em1
     s[0] = z_new
-    return q.sigma0 * z_new + q.sigma1 * ((z_new - z) * inv_h)
+    return _bristle_core(z_new, (z_new - z) * inv_h, q.sigma0, q.sigma1)
 
 
 @njit(cache=True, inline="always")
@@ -880,7 +894,7 @@ def valve_shaft_rates(s, p, theta, omega, dp, ds):
     fc, fs = _shaft_levels(q, theta, direction, dp)
     zdot = _zdot_core(omega, s[0], q.sigma0, fc, fs, q.vs)
     ds[0] = zdot
-    return q.sigma0 * s[0] + q.sigma1 * zdot + q.sigma2 * omega
+    return _eq5_core(s[0], zdot, omega, q.sigma0, q.sigma1, q.sigma2)
 
 
 _SHAFT_FIELDS = ("sigma0", "sigma1", "sigma2", "fc", "fs", "vs", "asymmetry", "seat_torque",
