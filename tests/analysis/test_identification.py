@@ -174,6 +174,18 @@ def test_wrong_type_raises():
         identify_lugre({"time": [0, 1]})
 
 
+def test_wrong_type_names_the_module_of_the_experiment_class():
+    with pytest.raises(TypeError, match=r"valvelib\.models\.instruments\.TorqueExperiment"):
+        identify_lugre(None)
+
+
+def test_stribeck_fit_uses_the_friction_models_curve():
+    v = np.linspace(-0.1, 0.1, 20001)
+    curve = LuGre(sigma0=1.0, sigma1=1.0, sigma2=6.0, fc=30.0, fs=42.0, vs=0.02)
+    assert np.array_equal(identification._stribeck_model(v, 30.0, 42.0, 0.02, 6.0),
+                          curve.steady_state_force(v))
+
+
 def test_stribeck_fit_on_exact_points_is_exact():
     true = DN100_LUGRE
     v = np.concatenate([-np.geomspace(0.003, 1, 10), np.geomspace(0.003, 1, 10)])
@@ -208,12 +220,13 @@ def test_identification_shares_no_code_with_the_rigs_truth():
     forbidden = {"lugre_step", "first_order_response", "_relax_fast", "lugre_advance"}
     assert not used & forbidden, used & forbidden
     assert not [n for n in used if n.startswith("valve_shaft")]
-    # nothing from the friction module but the LuGre class it returns
+    # from the friction module only the LuGre class it returns and the equations (g(v) of
+    # Eq. 7, the Stribeck curve), none of the simulation's integrators
     friction_names = set()
     for node in ast.walk(ast.parse(inspect.getsource(identification))):
         if isinstance(node, ast.ImportFrom) and (node.module or "").endswith("friction"):
             friction_names.update(a.name for a in node.names)
-    assert friction_names == {"LuGre"}
+    assert friction_names <= {"LuGre", "_g_core", "_steady_ufunc"}
 
 
 # -- the drive test: J and B --------------------------------------------------------------

@@ -30,8 +30,10 @@ Two stages:
 
 The bristle state is integrated here by its own exponential integrator
 (:func:`_bristle_path`), and the filter is the bilinear (Tustin) discretisation of the
-datasheet's first-order low-pass (``scipy.signal.lfilter``): the identification shares no
-code with the rig's simulation of the truth, and knows only the datasheet.
+datasheet's first-order low-pass (``scipy.signal.lfilter``): the identification shares
+no integrator with the rig's simulation of the truth, and knows only the datasheet. The
+equations themselves (g(v) of Eq. 7, the Stribeck curve) are the scalar cores of
+:mod:`valvelib.models.friction`.
 
 Standard errors come from the Gauss-Newton covariance ``s²·(JᵀJ)⁻¹`` of each
 stage. Bad data raises ``ValueError``: too few velocity levels, one direction
@@ -48,7 +50,7 @@ from scipy.optimize import least_squares, minimize_scalar
 from scipy.signal import bilinear, lfilter, lfilter_zi, savgol_filter
 
 from ..core.validate import check_in_range, check_int_at_least
-from ..models.friction import LuGre
+from ..models.friction import LuGre, _g_core, _steady_ufunc
 from ..models.instruments import DriveRecord, TorqueExperiment
 
 __all__ = ["StribeckPoints", "LuGreFit", "DriveFit", "stribeck_points", "fit_stribeck",
@@ -142,7 +144,7 @@ class LuGreFit:
 # ---------------------------------------------------------------------------
 def _check_experiment(exp):
     if not isinstance(exp, TorqueExperiment):
-        raise TypeError("experiment must be a valvelib.rigs.torque_rig.TorqueExperiment")
+        raise TypeError("experiment must be a valvelib.models.instruments.TorqueExperiment")
     for name in ("time", "angle_command", "velocity_command", "angle", "torque"):
         if not np.all(np.isfinite(getattr(exp, name))):
             raise ValueError(f"experiment.{name} contains non-finite samples (NaN or inf)")
@@ -210,7 +212,8 @@ def stribeck_points(experiment: TorqueExperiment, settle_fraction: float = 0.5,
 
 
 def _stribeck_model(v, fc, fs, vs, s2):
-    return np.sign(v) * (fc + (fs - fc) * np.exp(-((v / vs) ** 2))) + s2 * v
+    # the Stribeck curve of the friction model (its σ0 cancels: 1 here)
+    return _steady_ufunc(v, 1.0, s2, fc, fs, vs)
 
 
 def fit_stribeck(points: StribeckPoints, min_levels: int = 4) -> tuple:
@@ -302,11 +305,9 @@ def _bristle_path(v, dt, sigma0, fc, fs, vs):
     z = np.empty(n)
     zd = np.empty(n)
     zk = 0.0
-    dfs = fs - fc
     for k in range(n):
         vk = v[k]
-        r = vk / vs
-        g = (fc + dfs * np.exp(-r * r)) / sigma0
+        g = _g_core(vk, sigma0, fc, fs, vs)
         z[k] = zk
         zd[k] = vk - abs(vk) / g * zk
         if k + 1 < n and vk != 0.0:
