@@ -50,6 +50,7 @@ from ..core.kernels import specialise
 from ..core.tables import cubic_table, table_value
 from ..core.validate import check_finite, check_nonnegative, check_positive
 from .friction import VALVE_DN100_FRICTION, FrictionModel
+from .travel import THETA_FULL_OPEN
 
 __all__ = [
     "ValveActuator",
@@ -307,7 +308,7 @@ class ValveActuator:
     friction: FrictionModel = VALVE_DN100_FRICTION
     torque_limit: float = 120.0
     theta_min: float = 0.0
-    theta_max: float = math.pi / 2
+    theta_max: float = THETA_FULL_OPEN
     drive_time_constant: float = 2e-3
     disk_diameter: float = 0.1
     ct_angles: tuple = field(

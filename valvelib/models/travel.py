@@ -3,14 +3,18 @@
 The paper's opening *x* runs 0-100 % of travel; the butterfly disk turns 0-90° (0 to π/2
 rad) from closed to fully open. Every conversion between the two goes through the two
 scalar cores below (compiled for the kernels, plain Python through ``.py_func``), and
-their array forms :func:`opening_from_angle` and :func:`angle_from_opening`.
+their array forms :func:`opening_from_angle` and :func:`angle_from_opening`. The array
+forms take only values on the travel (0-100 %, 0 to π/2 rad) and raise ``ValueError``
+otherwise; the kernels' core :func:`opening_of_angle` clips a measured angle to it.
 
 Examples
 --------
 >>> import math
 >>> angle_from_opening(50.0) == math.pi / 4
 True
->>> opening_from_angle(2.0)   # beyond the travel: clipped to fully open
+>>> opening_from_angle(math.pi / 2)
+100.0
+>>> opening_of_angle(2.0)   # the kernels' core: beyond the travel, clipped to fully open
 100.0
 """
 
@@ -20,6 +24,8 @@ import math
 
 import numpy as np
 from numba import njit, vectorize
+
+from ..core.validate import check_finite
 
 __all__ = ["THETA_FULL_OPEN", "opening_from_angle", "angle_from_opening",
            "opening_of_angle", "angle_of_opening"]
@@ -59,20 +65,35 @@ def _out(arr):
     return float(arr) if np.ndim(arr) == 0 else arr
 
 
+def _on_travel(value, name, hi, valid):
+    """``value`` as a float array, or ValueError unless finite and within [0, ``hi``]."""
+    arr = check_finite(value, name)
+    outside = (arr < 0.0) | (arr > hi)
+    if np.any(outside):
+        raise ValueError(f"{name} must be within {valid} (the valve's travel; "
+                         f"got {arr[outside].flat[0]:g})")
+    return arr
+
+
 def opening_from_angle(theta):
-    """Opening [% of travel, 0-100] of disk angle(s) ``theta`` [rad] (clipped to the travel).
+    """Opening [% of travel, 0-100] of disk angle(s) ``theta`` [rad].
 
     Parameters
     ----------
     theta : float or array_like
-        Disk angle from closed [rad].
+        Disk angle from closed, within [0, π/2] [rad].
 
     Returns
     -------
     float or numpy.ndarray
         Opening [%].
+
+    Raises
+    ------
+    ValueError
+        If an angle is not finite or lies outside [0, π/2] rad.
     """
-    return _out(_opening_ufunc(np.asarray(theta, dtype=float)))
+    return _out(_opening_ufunc(_on_travel(theta, "theta", THETA_FULL_OPEN, "[0, π/2] rad")))
 
 
 def angle_from_opening(opening):
@@ -81,11 +102,16 @@ def angle_from_opening(opening):
     Parameters
     ----------
     opening : float or array_like
-        Opening [% of travel].
+        Opening, within [0, 100] [% of travel].
 
     Returns
     -------
     float or numpy.ndarray
         Disk angle from closed [rad].
+
+    Raises
+    ------
+    ValueError
+        If an opening is not finite or lies outside [0, 100] %.
     """
-    return _out(_angle_ufunc(np.asarray(opening, dtype=float)))
+    return _out(_angle_ufunc(_on_travel(opening, "opening", 100.0, "[0, 100] %")))

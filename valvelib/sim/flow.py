@@ -65,7 +65,7 @@ from ..core.validate import (
 )
 from ..models.actuator import ValveActuator
 from ..models.instruments import AngleSensor, Instrument
-from ..models.travel import THETA_FULL_OPEN
+from ..models.travel import angle_from_opening, angle_of_opening, opening_of_angle
 from ..rigs.pipe_loop import PipeLoop, RigInstruments
 from .position import _add_plant_signals, _loop_kernels, check_loop, simulate
 
@@ -262,7 +262,7 @@ def position_disk(rig: PipeLoop, openings, *, actuator=None, position_controller
         raise ValueError("average must be shorter than hold [s]")
     actuator = ValveActuator() if actuator is None else actuator
     pos = default_position_controller() if position_controller is None else position_controller
-    theta = xs / 100.0 * THETA_FULL_OPEN
+    theta = np.asarray(angle_from_opening(xs))
     dps = np.array([rig.steady_state(float(x)).dp for x in xs])
     edges = np.arange(xs.size + 1) * hold
     t = np.arange(int(round(edges[-1] / pos.Ts)) + 1) * pos.Ts
@@ -273,9 +273,10 @@ def position_disk(rig: PipeLoop, openings, *, actuator=None, position_controller
     y = res["position/theta_measured"]
     for i, end in enumerate(edges[1:]):
         win = (res.time > end - average) & (res.time <= end - pos.Ts / 2)
-        true_x[i] = res.theta[win][-1] / THETA_FULL_OPEN * 100.0
-        read_x[i] = float(np.nanmean(y[win])) / THETA_FULL_OPEN * 100.0
-    return true_x, np.clip(read_x, 0.0, 100.0)
+        # the kernels' travel core: an angle past an end stop reads as 0 or 100 %
+        true_x[i] = opening_of_angle(float(res.theta[win][-1]))
+        read_x[i] = opening_of_angle(float(np.nanmean(y[win])))
+    return true_x, read_x
 
 
 def setup_flow_loop(rig: PipeLoop, cv_model, seed: int = 0, *, actuator=None,
@@ -492,10 +493,10 @@ def prepare_flow_run(rig, controller, setpoint, duration, *, speed=1.0, faults=(
                  if fault_list else FAULT_ROW.empty(0))
     if theta0 is None:
         # the controller's own estimate of the opening for the first set point
-        theta0 = THETA_FULL_OPEN * controller.opening_estimate(float(sp[0])) / 100.0
+        theta0 = angle_of_opening(controller.opening_estimate(float(sp[0])))
     theta0 = float(np.clip(check_finite(theta0, "theta0"), actuator.theta_min,
                            actuator.theta_max))
-    op = rig.steady_state(100.0 * theta0 / THETA_FULL_OPEN, float(spd[0]))
+    op = rig.steady_state(opening_of_angle(theta0), float(spd[0]))
     x0, _ = actuator.holding_state(theta0, op.dp)
     params = {
         "rig": _rig_dict(rig), "flow_controller": controller.as_dict(),
