@@ -254,6 +254,12 @@ def test_bad_input_raises_value_error(act, kwargs):
                  **args)
 
 
+@pytest.mark.parametrize("theta0", [5.0, -0.1])
+def test_theta0_off_the_end_stops_raises_value_error(act, theta0):
+    with pytest.raises(ValueError, match=r"theta0 must be within \[0, 1\.5708\] rad"):
+        simulate(act, SlidingModeController(), 0.5, 0.1, theta0=theta0)
+
+
 def test_wrong_types_raise_type_error(act):
     with pytest.raises(TypeError):
         simulate("valve", SlidingModeController(), 0.5, 0.1)

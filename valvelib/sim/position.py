@@ -380,8 +380,8 @@ def simulate(
     seed : int
         Seed of the encoder-noise generator (``numpy.random.default_rng(seed)``).
     theta0 : float, optional
-        Initial angle at rest [rad] (default: the reference at t = 0, clipped to the
-        end stops).
+        Initial angle at rest, within the end stops [``actuator.theta_min``,
+        ``actuator.theta_max``] [rad] (default: the reference at t = 0, clipped to them).
     angle_sensor : AngleSensor, optional
         The encoder (default ``controller.angle_sensor``).
     sensor_dropouts : sequence of (t_start, t_end) or bool array, optional
@@ -397,8 +397,8 @@ def simulate(
     Raises
     ------
     ValueError
-        If ``duration`` is not positive, ``n_sub < 1``, a reference/dp sample is not
-        finite or an array has the wrong length.
+        If ``duration`` is not positive, ``n_sub < 1``, ``theta0`` is outside the end
+        stops, a reference/dp sample is not finite or an array has the wrong length.
     TypeError
         If ``actuator``/``controller`` are of the wrong type.
 
@@ -426,6 +426,10 @@ def simulate(
     if theta0 is None:
         theta0 = float(np.clip(r[0], actuator.theta_min, actuator.theta_max))
     theta0 = float(check_finite(theta0, "theta0"))
+    if not actuator.theta_min <= theta0 <= actuator.theta_max:
+        raise ValueError(f"theta0 must be within [{actuator.theta_min:g}, "
+                         f"{actuator.theta_max:g}] rad (the actuator's end stops "
+                         f"theta_min, theta_max; got {theta0:g})")
     x = np.zeros(actuator.n_states)
     x[0] = theta0
     x[2:-1] = actuator.friction.initial_state()
