@@ -235,6 +235,12 @@ def test_kappa_must_be_within_zero_and_one(bad):
         SlidingModeController(kappa=bad)
 
 
+@pytest.mark.parametrize("bad", [0.0, -0.5, 1.5])
+def test_kappa_error_gives_the_range_zero_to_one(bad):
+    with pytest.raises(ValueError, match=r"kappa must be within \(0, 1\] \[-\]"):
+        SlidingModeController(kappa=bad)
+
+
 def test_kappa_one_is_the_full_observer_compensation():
     assert SlidingModeController(kappa=1.0).kappa == 1.0
     assert SlidingModeController().kappa == 0.5
@@ -256,6 +262,16 @@ def test_nominal_loop_margins_of_the_commissioned_smc(seed):
     # the full observer compensation (κ = 1) cancels the presliding spring: 0.5 dB
     full = loop_transfer(model, SlidingModeController(model=model, kappa=1.0))
     assert 20 * math.log10(ct.stability_margins(full)[0]) < 1.0
+
+
+def test_the_docstring_quotes_the_margin_of_the_full_compensation():
+    from valvelib.analysis.describing import loop_transfer
+    from valvelib.sim.commissioning import commission_valve
+
+    model = commission_valve(0).actuator
+    full = loop_transfer(model, SlidingModeController(model=model, kappa=1.0))
+    assert 20 * math.log10(ct.stability_margins(full)[0]) == pytest.approx(0.5, abs=0.05)
+    assert "about 0.5 dB of gain margin" in " ".join(sliding_mode.__doc__.split())
 
 
 # -- F̂: Eq. 5 on the observer's and the reference's bristle states ------------------------

@@ -32,7 +32,7 @@ Wit, Olsson, Åström and Lischinsky (1995, IEEE TAC 40(3), Sec. V):
 the measured motion; the rest comes from the bristle state z_r of the *reference* motion
 (a feedforward, no feedback). The reason is the loop at rest: there ẑ follows θ, so the
 observer's σ0·ẑ cancels the presliding spring σ0 of the plant. Cancelled exactly (κ = 1)
-the loop keeps 0.3 dB of gain margin, and a plant whose σ0 is 15-20 % below the model's
+the loop keeps about 0.5 dB of gain margin, and a plant whose σ0 is 15-20 % below the model's
 is left with a net negative stiffness: the disk hunts. With κ = 0.5 the plant keeps
 σ0 − κ·σ̂0 >= 0.3·σ̂0 of its spring for any σ0 down to 0.8·σ̂0 (0.2·σ̂0 at 0.7·σ̂0), the
 nominal loop has about 7 dB and 60° of margin, and while the reference moves z_r
@@ -63,7 +63,7 @@ import numpy as np
 from numba import njit
 
 from ..core.blocks import Block, Field
-from ..core.validate import check_nonnegative
+from ..core.validate import check_finite, check_nonnegative
 from ..models.friction import LuGre, _bristle_core, _relax_fast, lugre_zdot
 from ..models.instruments import AngleSensor
 from .position import (
@@ -334,8 +334,8 @@ class SlidingModeController(PositionController):
              _scalar(self.observer_gain, "observer_gain", "[1/s]", check_nonnegative))
         set_(self, "load_gain", _scalar(self.load_gain, "load_gain", "[N·m/rad]",
                                         check_nonnegative))
-        kappa = _scalar(self.kappa, "kappa", "[-]")
-        if kappa > 1.0:
+        kappa = _scalar(self.kappa, "kappa", "[-]", check_finite)
+        if not 0.0 < kappa <= 1.0:
             raise ValueError(f"kappa must be within (0, 1] [-] (got {kappa:g})")
         set_(self, "kappa", kappa)
         ts, fc = check_ts_cutoff(self.Ts, self.velocity_filter_cutoff)
