@@ -129,8 +129,8 @@ def test_the_public_names_keep_working():
 
 
 def test_the_code_speaks_of_its_subject():
-    pattern = re.compile(r"\bissue[s]?[ -]?#?[0-9]+|\bthe issue\b|_issue_|issue/",
-                         re.IGNORECASE)
+    pattern = re.compile(r"\bissue[s]?[ -]?#?[0-9]+|\bthe issue\b|_issue_|issue/"
+                         r"|\bhonest chain\b", re.IGNORECASE)
     root_dir = PACKAGE.parent
     roots = [PACKAGE, root_dir / "notebooks", root_dir / "benchmarks", root_dir / "tests"]
     files = [p for root in roots for p in root.rglob("*")] + [root_dir / "pyproject.toml"]

@@ -39,8 +39,9 @@ def valve():
 
 @pytest.fixture(scope="module")
 def step_run(loop, valve):
-    # the honest chain: the fitted Ĉv (not the rig's curve), the SMC on the commissioned
-    # model (not the plant), the flow controller commissioned by the survey
+    # the commissioned chain, models built only from measurements: the fitted Ĉv (not the
+    # rig's curve), the SMC on the commissioned model (not the plant), the flow controller
+    # commissioned by the survey
     pos = default_position_controller(valve.actuator)
     fc, inst = setup_flow_loop(loop, valve.cv_model, seed=1, position_controller=pos)
     fs = loop.full_scale_flow()

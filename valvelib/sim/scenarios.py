@@ -6,10 +6,11 @@ description, a default duration and what it runs; :func:`register_scenario` adds
 command line (``valvelib simulate NAME``), the notebooks and the Monte Carlo study
 (:func:`prepare_scenario_run`) use the same registry.
 
-Every run of seed ``s`` is the honest chain of :mod:`valvelib.sim.commissioning`: the valve
-commissioned with seed ``s`` (its Cv bench → Eq. 2 fit, its torque rig → LuGre, its
-drive test → J and B), the position controller built on that commissioned model, the
-plant the installed valve with its TRUE friction (``ValveActuator()``).
+Every run of seed ``s`` is the commissioned chain of :mod:`valvelib.sim.commissioning`,
+models built only from measurements: the valve commissioned with seed ``s`` (its Cv bench
+→ Eq. 2 fit, its torque rig → LuGre, its drive test → J and B), the position controller
+built on that commissioned model, the plant the installed valve with its TRUE friction
+(``ValveActuator()``).
 
 Flow scenarios run the sensorless flow loop (:func:`valvelib.sim.flow.simulate_flow`) on the
 virtual pipe loop :class:`valvelib.rigs.pipe_loop.PipeLoop`, commissioned by
