@@ -107,7 +107,7 @@ def test_controllers_and_analysis_read_no_rig():
 
 def test_namespace_is_curated():
     names = [n for n in dir(vl) if not n.startswith("_")]
-    assert len(names) <= 115
+    assert len(names) <= 100
     assert not [n for n in names if re.fullmatch(r"[A-Z]{1,3}_[A-Z0-9_]+", n)
                 and n not in ("PAPER_CV", "PAPER_R_SQUARED", "BUTTERFLY_FL", "CANUDAS_1995",
                               "VALVE_DN100_FRICTION", "THETA_FULL_OPEN", "DN100_SHAFT_INERTIA")]

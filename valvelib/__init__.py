@@ -31,16 +31,13 @@ from . import analysis, controllers, core, io, models, plots, report, rigs, sim,
 # -- flow coefficient, Eqs. 1-4 (models.cv, models.travel) -------------------------------
 from .models.cv import (
     BUTTERFLY_FL,
-    GPM,
     PAPER_CV,
     PAPER_R_SQUARED,
-    PSI,
     CvCharacteristic,
     CvFit,
     LogisticCv,
     TabulatedCv,
     choked_dp_limit,
-    critical_pressure_ratio,
     cv_from_measurement,
     cv_to_kv,
     flow_error_bound,
@@ -98,7 +95,6 @@ from .analysis.describing import critical_boundary_layer, loop_transfer, predict
 from .analysis.error_budget import flow_error_budget
 from .analysis.identification import identify_drive, identify_lugre
 from .analysis.linearize import linear_closed_loop, linearize_central, rigid_body_tf
-from .analysis.lugre_behaviours import breakaway_forces, frictional_lag, presliding, stick_slip
 
 # -- simulation (sim) --------------------------------------------------------------------
 from .core.results import RunResult
@@ -120,14 +116,5 @@ from .studies.chattering import boundary_layer_scan, simulate_limit_cycle
 from .studies.montecarlo import MonteCarloResult, montecarlo
 from .studies.seeds import cv_fit_study, flow_study, identification_study, position_study
 
-# -- report, recordings and the viewer (report) ------------------------------------------
-from .report.interactive import flow_explorer, position_explorer
-from .report.outputs import is_report_run, runs_dir, save_figure, update_summary
-from .report.record import (
-    Recording,
-    compare_recordings,
-    read_recording,
-    record_run,
-    show_inline,
-    verify_recording,
-)
+# -- recordings (report; the notebook helpers, the viewer and the sliders: valvelib.report)
+from .report.record import Recording, read_recording, record_run

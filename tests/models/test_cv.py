@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 import valvelib as vl
 from valvelib.models.cv import WATER_PC
 
-GPM, PSI = vl.GPM, vl.PSI
+GPM, PSI = vl.models.cv.GPM, vl.models.cv.PSI
 
 
 @pytest.mark.parametrize(

@@ -87,7 +87,7 @@ def view_names(blueprint):
 
 
 def test_recorded_file_passes_rrd_verify(recorded):
-    ok, out = vl.verify_recording(recorded)
+    ok, out = vl.report.verify_recording(recorded)
     assert ok, out
 
 
@@ -115,7 +115,7 @@ def test_nan_samples_round_trip_and_still_compare_equal(tmp_path):
     back = vl.read_recording(a)["signals"]
     np.testing.assert_array_equal(back["position/theta_measured"][1], r["position/theta_measured"])
     assert back["flow/measured"][1].size == 6 and np.all(np.isnan(back["flow/measured"][1]))
-    ok, out = vl.compare_recordings(a, b)
+    ok, out = vl.report.compare_recordings(a, b)
     assert ok, out
 
 
@@ -207,14 +207,15 @@ def test_recording_does_not_touch_the_global_stream(recorded):
 
 def test_two_recordings_of_the_same_result_compare_equal(result, recorded, tmp_path):
     again = vl.record_run(result, tmp_path / "unit-step.rrd")
-    ok, out = vl.compare_recordings(recorded, again)
+    ok, out = vl.report.compare_recordings(recorded, again)
     assert ok, out
 
 
 def test_compare_detects_a_changed_sample(result, recorded, tmp_path):
     changed = make_result()
     changed.signals["flow/measured"].values[1000] += 1e-6
-    ok, _ = vl.compare_recordings(recorded, vl.record_run(changed, tmp_path / "unit-step.rrd"))
+    again = vl.record_run(changed, tmp_path / "unit-step.rrd")
+    ok, _ = vl.report.compare_recordings(recorded, again)
     assert not ok
 
 
@@ -367,7 +368,7 @@ def test_failing_simulation_still_leaves_a_valid_file(tmp_path):
     with pytest.raises(RuntimeError, match="solver diverged"):
         with vl.Recording(path, scenario="crash", seed=1, params={"seed": 1}):
             raise RuntimeError("solver diverged")
-    ok, out = vl.verify_recording(path)
+    ok, out = vl.report.verify_recording(path)
     assert ok, out
     back = vl.read_recording(path)
     assert back["params"]["scenario"] == "crash"
@@ -391,7 +392,7 @@ def test_bad_result_inside_recording_still_closes_the_file(tmp_path):
     with pytest.raises(TypeError, match="RunResult"):
         with vl.Recording(path) as rec:
             rec.log_result({"time": [0.0]})
-    assert vl.verify_recording(path)[0]
+    assert vl.report.verify_recording(path)[0]
 
 
 def _unwritable_paths(tmp_path):
@@ -454,7 +455,7 @@ def test_a_recording_holds_one_result(tmp_path, result):
 
 def test_empty_run_records_a_valid_file(tmp_path):
     out = vl.record_run(RunResult(time=np.array([])), tmp_path / "empty.rrd")
-    assert vl.verify_recording(out)[0]
+    assert vl.report.verify_recording(out)[0]
 
 
 # ------------------------------------------------------------------------- real engines
@@ -487,7 +488,7 @@ def test_two_runs_of_a_seeded_scenario_record_identically(tmp_path, name):
 
     a, b = (vl.record_run(run_scenario(name, duration=0.6, seed=4), tmp_path / d / f"{name}.rrd")
             for d in ("a", "b"))
-    ok, out = vl.compare_recordings(a, b)
+    ok, out = vl.report.compare_recordings(a, b)
     assert ok, out
 
 
@@ -496,7 +497,7 @@ def test_different_seeds_do_not_compare_equal(tmp_path):
 
     a, b = (vl.record_run(run_scenario("position_step_smc", duration=0.3, seed=seed),
                           tmp_path / str(seed) / "position_step_smc.rrd") for seed in (1, 2))
-    assert not vl.compare_recordings(a, b)[0]
+    assert not vl.report.compare_recordings(a, b)[0]
 
 
 def test_records_a_flow_loop_run_exactly(tmp_path):
@@ -508,7 +509,7 @@ def test_records_a_flow_loop_run_exactly(tmp_path):
     fc, inst = setup_flow_loop(rig, PAPER_CV, seed=1)
     res = simulate_flow(rig, fc, 0.012, 1.0, seed=1, instruments=inst, scenario="flow-hold")
     path = vl.record_run(res, tmp_path / "flow-hold.rrd")
-    assert vl.verify_recording(path)[0]
+    assert vl.report.verify_recording(path)[0]
     back = vl.read_recording(path)
     for p in res.signals:
         np.testing.assert_array_equal(back["signals"][p][1], res[p])
@@ -521,14 +522,14 @@ def test_records_a_flow_loop_run_exactly(tmp_path):
 
 def test_show_inline_is_off_under_make_report(monkeypatch, result):
     monkeypatch.setenv("VALVELIB_REPORT", "1")
-    assert vl.show_inline(result) is None
+    assert vl.report.show_inline(result) is None
 
 
 def test_show_inline_returns_the_notebook_viewer(monkeypatch, result):
     monkeypatch.delenv("VALVELIB_REPORT", raising=False)
     from rerun.notebook import Viewer
 
-    assert isinstance(vl.show_inline(result, display=False), Viewer)
+    assert isinstance(vl.report.show_inline(result, display=False), Viewer)
 
 
 def test_recording_overhead_reports_size_and_samples(result):

@@ -119,3 +119,15 @@ def test_bad_travel_and_encoder_raise():
         vl.CvTestBench(travel="laser")
     with pytest.raises(TypeError, match="encoder"):
         vl.CvTestBench(encoder=0.01)
+
+
+def test_the_true_curves_departure_is_configurable():
+    x = np.array([10.0, 30.0, 50.0, 70.0, 90.0])
+    assert np.allclose(true_characteristic(0.0).cv(x), vl.PAPER_CV.cv(x))   # Eq. 2 itself
+    small, default = true_characteristic(0.1).cv(x), true_characteristic().cv(x)
+    ref = vl.PAPER_CV.cv(x)
+    assert 0 < np.max(np.abs(small / ref - 1)) < np.max(np.abs(default / ref - 1))
+    with pytest.raises(ValueError, match="departure_scale"):
+        true_characteristic(-0.1)
+    with pytest.raises(ValueError, match="would not rise"):
+        true_characteristic(5.0)

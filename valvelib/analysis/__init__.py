@@ -27,3 +27,4 @@ from . import (  # noqa: F401
     lugre_behaviours,
     soft_meter,
 )
+from .lugre_behaviours import breakaway_forces, frictional_lag, presliding, stick_slip  # noqa: F401

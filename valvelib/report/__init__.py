@@ -7,4 +7,6 @@
 """
 
 from . import interactive, notebooks, outputs, record  # noqa: F401
+from .interactive import flow_explorer, position_explorer  # noqa: F401
 from .outputs import is_report_run, runs_dir, save_figure, update_summary  # noqa: F401
+from .record import compare_recordings, show_inline, verify_recording  # noqa: F401

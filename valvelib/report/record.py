@@ -1253,7 +1253,7 @@ def show_inline(result: RunResult, *, width=None, height=None, display: bool = T
 
     Off under ``make report``: when :func:`valvelib.report.outputs.is_report_run` is True
     this does nothing and returns None (notebooks also guard the call with
-    ``if not vl.is_report_run():``), so executed reports stay headless and fast.
+    ``if not vl.report.is_report_run():``), so executed reports stay headless and fast.
 
     Parameters
     ----------

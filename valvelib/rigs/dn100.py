@@ -72,14 +72,32 @@ def departure_shape():
     return cubic_table(np.r_[0.0, x], np.r_[0.0, residual])
 
 
-@lru_cache(maxsize=1)
-def true_characteristic() -> TabulatedCv:
-    """The virtual DN100 valve's TRUE Cv curve [US Cv] (see the module docstring)."""
-    from ..core.tables import table_values
+@lru_cache(maxsize=8)
+def true_characteristic(departure_scale: float = DEPARTURE_SCALE) -> TabulatedCv:
+    """The virtual DN100 valve's TRUE Cv curve [US Cv] (see the module docstring).
 
+    Parameters
+    ----------
+    departure_scale : float
+        Size of the departure from the paper's Eq. 2, a factor on the vendor table's
+        relative residual, >= 0 and below the size at which the curve stops rising
+        (0 gives Eq. 2 itself; default :data:`DEPARTURE_SCALE`) [1].
+
+    Raises
+    ------
+    ValueError
+        If ``departure_scale`` is negative or not finite, or the curve would not rise.
+    """
+    from ..core.tables import table_values
+    from ..core.validate import check_nonnegative
+
+    scale = float(check_nonnegative(departure_scale, "departure_scale", "1"))
     x = np.linspace(0.0, 100.0, 101)
-    cv = PAPER_CV.cv(x) * (1.0 + DEPARTURE_SCALE * table_values(departure_shape(), x))
-    return TabulatedCv(x, cv, source=f"the paper's Eq. 2 × (1 + {DEPARTURE_SCALE}·r(x)), r "
+    cv = PAPER_CV.cv(x) * (1.0 + scale * table_values(departure_shape(), x))
+    if np.any(np.diff(cv) <= 0.0):
+        raise ValueError(f"departure_scale {scale:g} is too large: the true Cv curve would not "
+                         "rise with opening")
+    return TabulatedCv(x, cv, source=f"the paper's Eq. 2 × (1 + {scale:g}·r(x)), r "
                                      "from the Siemens Flowrite 4 in table's residual to Eq. 2")
 
 
