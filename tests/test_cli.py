@@ -251,3 +251,59 @@ def test_bad_friction_or_design_input_is_one_line_and_status_2(capsys, tmp_path,
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("valvelib: error:") and match in err[0]
     assert captured.out == ""
+
+
+# --------------------------------------------------------------- simulate: limits and outputs
+@pytest.mark.parametrize("duration", ["1e12", "1e6", "3601", "inf"])
+def test_simulate_duration_beyond_an_hour_is_refused_with_the_range(capsys, duration):
+    assert main(["simulate", "flow_steps", "--duration", duration]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and "(0, 3600]" in err[0] and captured.out == ""
+
+
+@pytest.mark.parametrize("option, target", [
+    ("--out", lambda d: d / "file" / "runs"),
+    ("--out", lambda d: d / "file"),
+    ("--record", lambda d: d / "file" / "run.rrd"),
+    ("--record", lambda d: d / "folder.rrd"),
+])
+def test_simulate_unwritable_output_fails_before_the_run(capsys, tmp_path, option, target):
+    (tmp_path / "file").write_text("not a folder\n")
+    (tmp_path / "folder.rrd").mkdir()
+    assert main(["simulate", "flow_steps", option, str(target(tmp_path))]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"valvelib: error: {option}")
+    assert captured.out == ""  # the scenario did not run: no metrics were printed
+
+
+def test_report_unwritable_out_fails_before_any_notebook_runs(capsys, tmp_path):
+    (tmp_path / "file").write_text("not a folder\n")
+    (tmp_path / "notebooks").mkdir()
+    assert main(["report", "--notebooks", str(tmp_path / "notebooks"),
+                 "--out", str(tmp_path / "file" / "reports")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out" in err[0] and "not a folder" in err[0]
+
+
+def test_simulate_prints_each_metric_with_its_unit(capsys):
+    assert main(["simulate", "position_step_smc_lugre", "--duration", "2"]) == 0
+    rows = {line.split()[0]: line.split()[1:] for line in
+            capsys.readouterr().out.splitlines()[1:]}
+    assert rows["rise_time"][1] == "s" and rows["settling_time"][1] == "s"
+    for key in ("steady_state_error", "steady_state_p2p", "tracking_rms", "max_abs_error"):
+        assert rows[key][1] == "mrad", key
+    assert rows["control_effort"][1] == "N·m"
+    assert float(rows["max_abs_error"][0]) == pytest.approx(600.0)  # the 0.6 rad step
+
+
+def test_closed_stdout_ends_quietly_without_a_traceback():
+    proc = subprocess.Popen([sys.executable, "-m", "valvelib", "design", "--valve",
+                             PAPER_TOML, "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # as `| head` does once it has its lines
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=120)
+    assert proc.returncode == 1
+    assert "Traceback" not in err and "BrokenPipeError" not in err and err == ""

@@ -14,7 +14,9 @@
     valvelib design --valve VALVE.toml [--json]
     valvelib --version
 
-``simulate`` runs the scenario and prints a short metrics table; ``--out DIR`` also writes
+``simulate`` runs the scenario (``--duration`` up to :data:`MAX_DURATION`, an hour) and
+prints a short metrics table, each number with its unit (angles in mrad, times in s,
+torques in N·m; the JSON keeps SI); ``--out DIR`` also writes
 ``DIR/<scenario>.npz`` (every signal and flag, ``RunResult.to_dict()``) and
 ``DIR/<scenario>-metrics.json``; ``--record FILE.rrd`` writes a rerun recording
 (:func:`valvelib.report.record.record_run`). The same program is installed as the ``valvelib``
@@ -40,7 +42,8 @@ JSON object with ``--json``.
 
 An unknown scenario, a bad option or a bad input (a missing file or column, a bad valve
 file, an output that cannot be written) prints ONE line to stderr and exits with status 2,
-before any work starts.
+before any work starts: every output path (``--out``, ``--record``, ``-o``) is checked
+before the simulation, the report or the soft meter runs.
 """
 
 from __future__ import annotations
@@ -66,14 +69,18 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _positive_float(text: str) -> float:
+#: Longest ``simulate --duration`` [s]: an hour of plant time (a few hundred MB of signals).
+MAX_DURATION = 3600.0
+
+
+def _duration(text: str) -> float:
+    expected = f"must be a number of seconds in (0, {MAX_DURATION:g}] (got {text!r})"
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number of seconds > 0 (got {text!r})") \
-            from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a number of seconds > 0 (got {text!r})")
+        raise argparse.ArgumentTypeError(expected) from None
+    if not (math.isfinite(value) and 0 < value <= MAX_DURATION):
+        raise argparse.ArgumentTypeError(expected)
     return value
 
 
@@ -102,8 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     sim = sub.add_parser("simulate", help="run one scenario and print its metrics")
     sim.add_argument("scenario", help="scenario name (see 'valvelib scenarios')")
-    sim.add_argument("--duration", type=_positive_float, default=None,
-                     help="simulated time [s] (default: the scenario's)")
+    sim.add_argument("--duration", type=_duration, default=None,
+                     help=f"simulated time [s], in (0, {MAX_DURATION:g}] (default: the "
+                          "scenario's)")
     sim.add_argument("--seed", type=_seed, default=0, help="seed of all randomness (default 0)")
     sim.add_argument("--out", type=Path, default=None,
                      help="folder for <scenario>.npz and <scenario>-metrics.json")
@@ -204,6 +212,51 @@ def _fmt(value) -> str:
     return str(value)
 
 
+#: How ``simulate`` prints each metric: (factor from the metric's SI value, unit).
+#: Angles in mrad, times in s, torques in N·m; a metric not listed prints as it is.
+_METRIC_UNITS = {
+    # position scenarios (valvelib.sim.position.PositionResult.metrics)
+    "rise_time": (1.0, "s"),
+    "overshoot": (1.0, "% of the step"),
+    "settling_time": (1.0, "s"),
+    "steady_state_error": (1e3, "mrad"),
+    "steady_state_p2p": (1e3, "mrad"),
+    "tracking_rms": (1e3, "mrad"),
+    "max_abs_error": (1e3, "mrad"),
+    "control_effort": (1.0, "N·m RMS"),
+    "chattering": (1.0, "N·m RMS per sample"),
+    "saturated_fraction": (100.0, "% of samples"),
+    "invalid_samples": (1, "samples"),
+    "slip_events": (1, "events"),
+    "hold_p2p": (1e3, "mrad"),
+    "hold_p2p_counts": (1.0, "encoder counts"),
+    "hold_slips": (1, "events"),
+    "hold_error": (1e3, "mrad"),
+    # flow scenarios (valvelib.sim.flow.FlowResult.metrics)
+    "rmse_pct_of_reading": (1.0, "% of reading"),
+    "max_abs_error_pct_of_reading": (1.0, "% of reading"),
+    "rmse_pct_of_full_scale": (1.0, "% of full scale"),
+    "n_valid": (1, "samples"),
+    "tracking_rms_pct_fs": (1.0, "% of full scale"),
+    "final_error_pct_fs": (1.0, "% of full scale"),
+}
+
+
+def _metric_lines(metrics: dict) -> list[str]:
+    """The metrics table of ``simulate``: one line per metric, each number with its unit."""
+    rows = [(k, v) for k, v in metrics.items() if not isinstance(v, dict)]
+    width = max((len(k) for k, _ in rows), default=0)
+    out = []
+    for key, value in rows:
+        text = _fmt(value)
+        if key in _METRIC_UNITS and isinstance(value, (int, float, np.integer, np.floating)) \
+                and not isinstance(value, (bool, np.bool_)) and math.isfinite(value):
+            factor, unit = _METRIC_UNITS[key]
+            text = f"{_fmt(value * factor)} {unit}"
+        out.append(f"  {key:<{width}}  {text}")
+    return out
+
+
 def _metrics(result) -> dict:
     out = dict(result.metrics())
     if "flags" not in out:
@@ -234,6 +287,47 @@ def _cmd_scenarios() -> int:
     return 0
 
 
+def _unwritable(path: Path) -> str | None:
+    """Why the file ``path`` cannot be written (None if it can), without writing it.
+
+    A missing folder is fine when the nearest folder that exists takes a new entry (the
+    check creates and removes a temporary file there); an existing file must open for
+    appending.
+    """
+    import tempfile
+
+    path = Path(path)
+    if path.is_dir():
+        return f"cannot write {path}: Is a directory"
+    if path.exists():
+        try:
+            with open(path, "ab"):
+                pass
+        except OSError as exc:
+            return f"cannot write {path}: {exc.strerror or exc}"
+        return None
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        return f"cannot write {path}: {folder} is not a folder"
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        return f"cannot write {path}: {exc.strerror or exc} (in {folder})"
+    return None
+
+
+def _simulate_outputs(args) -> list[Path]:
+    files = []
+    if args.out is not None:
+        files += [args.out / f"{args.scenario}.npz", args.out / f"{args.scenario}-metrics.json"]
+    if args.record is not None:
+        files.append(args.record)
+    return files
+
+
 def _cmd_simulate(args) -> int:
     from .sim.scenarios import SCENARIOS, run_scenario
 
@@ -244,26 +338,35 @@ def _cmd_simulate(args) -> int:
     if args.record is not None and args.record.suffix != ".rrd":
         sys.stderr.write(f"{PROG}: error: --record needs a .rrd file name (got {args.record})\n")
         return 2
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        return _error(f"--out {args.out} is not a folder")
+    for path in _simulate_outputs(args):
+        problem = _unwritable(path)
+        if problem is not None:
+            option = "--record" if path == args.record else "--out"
+            return _error(f"{option}: {problem}")
     result = run_scenario(args.scenario, duration=args.duration, seed=args.seed)
     metrics = _metrics(result)
     print(f"scenario {args.scenario}  (seed {args.seed}, {result.time[-1]:.3g} s simulated)")
-    width = max(len(k) for k in metrics)
-    for key, value in metrics.items():
-        if isinstance(value, dict):
-            continue
-        print(f"  {key:<{width}}  {_fmt(value)}")
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        np.savez(args.out / f"{args.scenario}.npz", **{
-            k.replace("/", "__").replace(":", "_"): v for k, v in result.to_dict().items()})
-        (args.out / f"{args.scenario}-metrics.json").write_text(
-            json.dumps(_jsonable(metrics), indent=2, sort_keys=True) + "\n")
-        print(f"  wrote {args.out / (args.scenario + '.npz')}")
-    if args.record is not None:
-        from .report.record import record_run
+    print("\n".join(_metric_lines(metrics)))
+    try:
+        if args.out is not None:
+            args.out.mkdir(parents=True, exist_ok=True)
+            np.savez(args.out / f"{args.scenario}.npz", **{
+                k.replace("/", "__").replace(":", "_"): v
+                for k, v in result.to_dict().items()})
+            (args.out / f"{args.scenario}-metrics.json").write_text(
+                json.dumps(_jsonable(metrics), indent=2, sort_keys=True) + "\n")
+            print(f"  wrote {args.out / (args.scenario + '.npz')}")
+        if args.record is not None:
+            from .report.record import record_run
 
-        path = record_run(result, args.record)
-        print(f"  recorded {path}")
+            path = record_run(result, args.record)
+            print(f"  recorded {path}")
+    except OSError as exc:  # the disk filled up or the folder vanished while running
+        sys.stderr.write(f"{PROG}: error: writing {exc.filename or 'the outputs'} failed: "
+                         f"{exc.strerror or exc}\n")
+        return 1
     return 0
 
 
@@ -380,6 +483,11 @@ def _cmd_report(args) -> int:
             load_valve(args.valve)
         except (ValveFileError, OSError) as exc:
             return _error(f"--valve: {exc}".splitlines()[0])
+    if args.out.exists() and not args.out.is_dir():
+        return _error(f"--out {args.out} is not a folder")
+    problem = _unwritable(args.out / "index.html")
+    if problem is not None:
+        return _error(f"--out: {problem}")
     from .report.notebooks import build_report
 
     return build_report(args.notebooks, args.out, kernel=args.kernel, only=args.only,
@@ -417,7 +525,9 @@ def main(argv=None) -> int:
     Returns
     -------
     int
-        Exit status: 0 on success, 2 on an unknown scenario, a bad option or a bad input.
+        Exit status: 0 on success, 2 on an unknown scenario, a bad option or a bad input
+        (before any work), 1 when an output fails while being written or the reader of
+        stdout closes it early (``valvelib design --json | head``: no traceback).
 
     Examples
     --------
@@ -426,6 +536,21 @@ def main(argv=None) -> int:
     True
     """
     argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        status = _dispatch(argv)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # The reader of stdout went away (`valvelib design --json | head`): stop quietly.
+        # stdout is pointed at /dev/null so that the interpreter's final flush is silent.
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
+    return status
+
+
+def _dispatch(argv: list) -> int:
     if argv[:1] == ["bench"]:  # everything after it belongs to benchmarks/bench.py
         return _cmd_bench(argparse.Namespace(args=argv[1:]))
     parser = build_parser()
