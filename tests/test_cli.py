@@ -151,6 +151,8 @@ def test_estimate_flow_writes_one_row_per_sample(capsys, tmp_path):
      "the following arguments are required: --valve"),
     (lambda d: ["estimate-flow", str(d / "log.csv"), "--valve", PAPER_TOML, "-o",
                 str(d / "out.csv"), "--frozen-samples", "1"], "must be 0 or an integer >= 2"),
+    (lambda d: ["estimate-flow", str(d / "log.csv"), "--valve", PAPER_TOML, "-o",
+                str(d / "out.csv"), "--frozen-time", "-1"], "must be 0 or a number of seconds"),
 ])
 def test_bad_input_is_one_line_status_2_and_no_work(capsys, tmp_path, make_argv, match):
     _plant_log(tmp_path)
@@ -171,13 +173,15 @@ def test_bad_input_is_one_line_status_2_and_no_work(capsys, tmp_path, make_argv,
 def test_readme_example_log_gives_the_flags_it_shows(capsys, tmp_path):
     log = EXAMPLES.parent / "logs" / "dn100-plant-log.csv"
     out = tmp_path / "flow.csv"
-    assert main(["estimate-flow", str(log), "--valve", PAPER_TOML, "-o", str(out),
-                 "--frozen-samples", "5"]) == 0
+    assert main(["estimate-flow", str(log), "--valve", PAPER_TOML, "-o", str(out)]) == 0
     rows = [line.split(",") for line in out.read_text().splitlines()[1:]]
     flags = {r[0]: r[4] for r in rows if r[4]}
-    assert flags == {"7.0": "non_finite", "16.0": "frozen", "17.0": "frozen",
+    assert flags == {"7.0": "malformed", **{f"{t}.0": "frozen" for t in range(12, 18)},
                      "19.0": "malformed;non_finite"}
-    assert "valid samples  18 (81.82 %)" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "valid samples  14 (63.64 %)" in printed
+    assert "malformed      2 samples (first at line 13, column p1_pa)" in printed
+    assert "non_finite     1 samples (first at line 25, column p2_pa)" in printed
 
 
 # --------------------------------------------------------------- friction and the design

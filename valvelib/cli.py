@@ -9,7 +9,8 @@
     valvelib report [--notebooks DIR] [--out DIR] [--kernel NAME] [--only NN ...]
     valvelib bench [benchmark options ...]
     valvelib fit-cv FILE.csv [--json] [--relative]
-    valvelib estimate-flow LOG.csv --valve VALVE.toml -o OUT.csv [--frozen-samples N]
+    valvelib estimate-flow LOG.csv --valve VALVE.toml -o OUT.csv [--frozen-time S]
+                           [--frozen-samples N]
     valvelib identify-friction LOG.csv [--json] [--bandwidth HZ]
     valvelib design --valve VALVE.toml [--json]
     valvelib --version
@@ -160,9 +161,12 @@ def build_parser() -> argparse.ArgumentParser:
                                             "[, temperature_c] (gauge pressures)")
     est.add_argument("--valve", type=Path, required=True, help="valve file (TOML)")
     est.add_argument("-o", "--out", type=Path, required=True, help="output CSV")
-    est.add_argument("--frozen-samples", type=_frozen, default=10,
-                     help="identical p1 or p2 readings in a row that flag 'frozen' "
-                          "(default 10; 0 turns it off)")
+    est.add_argument("--frozen-time", type=_frozen_time, default=5.0, metavar="SECONDS",
+                     help="a run of identical p1 or p2 readings lasting this long flags "
+                          "'frozen', every sample of it [s] (default 5; 0 turns it off)")
+    est.add_argument("--frozen-samples", type=_frozen, default=0, metavar="N",
+                     help="a run of N identical readings flags 'frozen' too (default 0: "
+                          "no count limit)")
     ident = sub.add_parser("identify-friction", help="the six LuGre parameters from an "
                                                      "unlabelled torque log")
     ident.add_argument("log", type=Path, help="CSV: time_s, angle_rad (or angle_deg), "
@@ -186,6 +190,17 @@ def _bandwidth(text: str) -> float:
             from None
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a number of Hz > 0 (got {text!r})")
+    return value
+
+
+def _frozen_time(text: str) -> float:
+    expected = f"must be 0 or a number of seconds > 0 (got {text!r})"
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(expected) from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(expected)
     return value
 
 
@@ -402,7 +417,8 @@ def _cmd_estimate_flow(args) -> int:
 
     try:
         valve = load_valve(args.valve)
-        meter = SoftFlowMeter.from_valve(valve, frozen_samples=args.frozen_samples)
+        meter = SoftFlowMeter.from_valve(valve, frozen_time=args.frozen_time,
+                                         frozen_samples=args.frozen_samples)
         job = meter.prepare(args.log, args.out)
     except (ValveFileError, LogFormatError, ValueError) as exc:
         return _error(exc)

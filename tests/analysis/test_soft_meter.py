@@ -159,21 +159,40 @@ def test_nan_time_is_a_bad_sample(paper):
     assert est.flag_names() == ["", "non_finite"]
 
 
-def test_frozen_pressure_is_flagged_from_the_nth_identical_reading():
+def test_frozen_samples_flag_the_whole_run_of_identical_readings():
     meter = SoftFlowMeter(PAPER_CV, pressure_meter(), frozen_samples=4)
-    p1 = np.array([2e5, 2e5, 2e5, 2e5, 2e5, 2.1e5, 2.1e5, 2.1e5, 2.1e5])
+    p1 = np.array([2e5] * 5 + [2.1e5] * 3 + [2.2e5])
     p2 = 1e5 + np.arange(p1.size)
     est = meter.estimate(np.full(p1.size, 50.0), p1, p2)
-    assert est.has("frozen").tolist() == [False, False, False, True, True, False, False, False,
-                                          True]
+    assert est.has("frozen").tolist() == [True] * 5 + [False] * 4
     assert np.isnan(est.flow[est.has("frozen")]).all()
+
+
+@pytest.mark.parametrize("run, frozen", [(6, True), (5, False)])
+def test_frozen_time_flags_a_run_lasting_that_long_from_its_first_sample(run, frozen):
+    meter = SoftFlowMeter(PAPER_CV, pressure_meter(), frozen_time=5.0)
+    n = 12
+    p2 = 1e5 + np.arange(n, dtype=float)
+    p2[3:3 + run] = p2[3]  # at 1 Hz, `run` samples span run - 1 seconds
+    est = meter.estimate(np.full(n, 50.0), np.full(n, 2e5) + np.arange(n), p2,
+                         time=np.arange(n, dtype=float))
+    expected = [3 <= i < 3 + run and frozen for i in range(n)]
+    assert est.has("frozen").tolist() == expected
+
+
+def test_time_that_does_not_increase_flags_time_order(paper):
+    t = [0.0, 1.0, 1.0, 0.5, 2.0, -1.0]
+    est = paper.estimate(np.full(6, 50.0), np.full(6, 2e5) + np.arange(6),
+                         np.full(6, 1.5e5) + np.arange(6) * 7, time=t)
+    assert est.has("time_order").tolist() == [False, False, True, True, False, True]
+    assert est.valid.tolist() == [True, True, False, False, True, False]
 
 
 def test_frozen_run_is_broken_by_a_missing_reading():
     meter = SoftFlowMeter(PAPER_CV, pressure_meter(), frozen_samples=3)
     p2 = np.array([1e5, 1e5, math.nan, 1e5, 1e5, 1e5])
     est = meter.estimate(np.full(6, 50.0), 2e5 + np.arange(6), p2)
-    assert est.has("frozen").tolist() == [False, False, False, False, False, True]
+    assert est.has("frozen").tolist() == [False, False, False, True, True, True]
 
 
 def test_constant_opening_and_frozen_check_off_are_not_frozen():
@@ -197,17 +216,29 @@ def test_hot_water_chokes_where_cold_water_does_not(paper):
     assert est.has("choked").tolist() == [False, True]
 
 
-def test_temperature_for_another_liquid_is_refused(tmp_path):
+def _oil(tmp_path, gravity=0.85):
     text = ('name = "oil"\n[cv]\nmodel = "logistic"\na = 767.25\nb = 766.38\nx0 = 68.75\n'
-            "p = 2.67\n[fluid]\nspecific_gravity = 0.85\n")
+            f"p = 2.67\n[fluid]\nspecific_gravity = {gravity}\n")
     (tmp_path / "oil.toml").write_text(text)
-    meter = SoftFlowMeter.from_valve(tmp_path / "oil.toml")
+    return tmp_path / "oil.toml"
+
+
+def test_temperature_array_for_another_liquid_is_refused(tmp_path):
+    meter = SoftFlowMeter.from_valve(_oil(tmp_path))
     with pytest.raises(ValueError, match="temperature_c applies only to water"):
         meter.estimate([50.0], [2e5], [1e5], temperature_c=[20.0])
-    (tmp_path / "log.csv").write_text("time_s,opening_pct,p1_pa,p2_pa,temperature_c\n")
-    with pytest.raises(ValueError, match="has temperature_c, but the valve's liquid"):
-        meter.prepare(tmp_path / "log.csv", tmp_path / "out.csv")
-    assert not (tmp_path / "out.csv").exists()
+
+
+def test_logged_temperature_is_not_used_for_a_liquid_given_by_its_gravity(tmp_path):
+    (tmp_path / "log.csv").write_text("time_s,opening_pct,p1_pa,p2_pa,temperature_c\n"
+                                      "0,60,250000,200000,85\n1,60,250000,200000,abc\n")
+    summary = estimate_flow_file(tmp_path / "log.csv", _oil(tmp_path, 0.998),
+                                 tmp_path / "out.csv")
+    rows = _read_out(tmp_path / "out.csv")
+    assert [r[4] for r in rows] == ["", ""]  # the temperature column is not read at all
+    assert float(rows[0][1]) == pytest.approx(_q(_cv(60.0), 50e3, 0.998), rel=1e-6)
+    assert len(summary.notes) == 1 and "temperature_c is not used" in summary.notes[0]
+    assert any("note: the log's temperature_c is not used" in line for line in summary.lines())
 
 
 @pytest.mark.parametrize("kwargs, match", [
@@ -236,7 +267,7 @@ def _log(tmp_path, n=400, seed=5, temperature=False):
     x = rng.uniform(-2, 102, n)
     p2 = rng.uniform(0, 2e5, n)
     p1 = p2 + rng.uniform(-2e4, 2.5e5, n)
-    p1[50:70] = p1[50]  # a frozen meter
+    p1[50:120] = p1[50]  # a frozen meter, 6.9 s at 10 Hz
     lines = ["# logged by the plant historian", "time_s,opening_pct,p1_pa,p2_pa,tag"
              + (",temperature_c" if temperature else "")]
     for i in range(n):
@@ -269,10 +300,11 @@ def test_file_rows_match_the_in_memory_estimate(tmp_path, paper, temperature):
     for row, q, lo, hi, good, names, malformed in zip(
             rows, est.flow, est.flow_low, est.flow_high, est.valid, est.flag_names(),
             data["malformed"], strict=True):
-        flags = names if not malformed else ";".join(
-            ["malformed"] + [n for n in names.split(";") if n])
-        assert row[4] == flags
-        if good and not malformed:
+        if malformed:  # the file knows text from a missing value, the arrays do not
+            assert row[4].split(";")[0] == "malformed" and row[1:4] == ["", "", ""]
+            continue
+        assert row[4] == names
+        if good:
             np.testing.assert_allclose([float(v) for v in row[1:4]], [q, lo, hi], rtol=5e-7)
         else:
             assert row[1:4] == ["", "", ""]
@@ -287,7 +319,7 @@ def test_file_output_has_no_nan_and_one_row_per_sample(tmp_path):
     assert [r[0] for r in rows[:3]] == ["0.0", "0.1", "0.2"]
     bad = [r for r in rows if r[1] == ""]
     assert bad and all(r[4] for r in bad)
-    assert rows[28][4] == "non_finite" and rows[29][4] == "malformed;non_finite"
+    assert rows[28][4] == "malformed" and rows[29][4] == "malformed;non_finite"
 
 
 @pytest.mark.parametrize("block_bytes", [40, 333, 4096])
@@ -298,13 +330,24 @@ def test_streaming_in_blocks_equals_one_shot(tmp_path, block_bytes):
     assert (tmp_path / "blocks.csv").read_bytes() == (tmp_path / "one.csv").read_bytes()
 
 
+@pytest.mark.parametrize("block_bytes", [1, 50, 120, 333])
+def test_frozen_flags_do_not_depend_on_the_block_size(tmp_path, block_bytes):
+    log = ROOT / "examples" / "logs" / "dn100-plant-log.csv"  # p2 frozen 12-17 s at 1 Hz
+    estimate_flow_file(log, PAPER, tmp_path / "one.csv", block_bytes=1 << 24)
+    estimate_flow_file(log, PAPER, tmp_path / "blocks.csv", block_bytes=block_bytes)
+    one, blocks = _read_out(tmp_path / "one.csv"), _read_out(tmp_path / "blocks.csv")
+    assert [r[4] for r in blocks] == [r[4] for r in one]
+    assert [r[0] for r in blocks if "frozen" in r[4]] == [f"{t}.0" for t in range(12, 18)]
+
+
 def test_summary_counts_every_flag_and_where_it_first_appears(tmp_path):
     log = _log(tmp_path)
     summary = estimate_flow_file(log, PAPER, tmp_path / "out.csv")
     rows = _read_out(tmp_path / "out.csv")
     for name in FLAG_BITS:
         assert summary.counts[name] == sum(name in r[4].split(";") for r in rows), name
-    assert summary.counts["frozen"] >= 11 and summary.first_line["malformed"] == 32
+    assert summary.counts["frozen"] == 70 and summary.first_line["malformed"] == 31
+    assert summary.first_column["malformed"] == "p1_pa"  # "oops" in line 31
     assert summary.valid == sum(r[1] != "" for r in rows)
     assert any("m³/s" in line for line in summary.lines())
     assert BAD_FLAGS & FLAG_BITS["choked"] == 0

@@ -54,7 +54,7 @@ def test_samples_keep_their_lines_and_skip_comments_and_blanks(tmp_path):
     assert log["line"].tolist() == [2, 5, 6, 7, 8, 9]
     np.testing.assert_array_equal(log["time_s"], [0, 1, 2, 3, 4, 5])
     np.testing.assert_array_equal(log["p1_pa"][:2], [2e5, 200100.0])
-    assert log["malformed"].tolist() == [False, False, True, False, True, False]
+    assert log["malformed"].tolist() == [False, False, True, True, True, False]
     assert math.isnan(log["p2_pa"][2])  # the short line
     assert math.isnan(log["opening_pct"][3]) and math.isnan(log["p1_pa"][3])
     assert log["p2_pa"][5] == 3.0  # the last line needs no newline
@@ -128,3 +128,13 @@ def test_writer_keeps_seven_significant_digits(tmp_path, value):
 def test_code_table_refuses_commas():
     with pytest.raises(ValueError, match="commas or newlines"):
         code_table([b"a,b"])
+
+
+def test_text_in_a_field_is_malformed_and_a_missing_value_is_not(tmp_path):
+    text = ("time_s,opening_pct,p1_pa,p2_pa,temperature_c\n0,ERR,2e5,1e5,20\n"
+            "1,50,,NaN,-inf\n2,50,2e5,abc,x\n3,50,1e999,1e5,20\n")
+    blocks = list(iter_log_blocks(read_log_header(_write(tmp_path, text))))
+    block = blocks[0]
+    assert block.malformed.tolist() == [True, False, True, False]
+    assert block.text_slots.tolist() == [1 << 1, 0, (1 << 3) | (1 << 4), 0]
+    assert block.values[3, 2] == math.inf  # too large for a double: infinite, not text

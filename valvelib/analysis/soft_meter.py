@@ -26,21 +26,25 @@ stays finite as Δp → 0, where the linearisation does not. The input bounds ar
   openings (:meth:`~valvelib.io.valve_file.ValveSpec.cv_error`).
 
 **Flags.** Each sample carries the names of the conditions it meets (``flags`` column,
-``;``-separated). The first five make it a *bad* sample: its three flow fields are empty
-(NaN in arrays); a sample without them always has finite flows.
+``;``-separated). All but ``choked`` and ``low_dp`` make it a *bad* sample
+(:data:`BAD_FLAGS`): its three flow fields are empty (NaN in arrays); a sample without
+them always has finite flows.
 
 ==================  ====================================================================
-``malformed``       the line has a different number of fields than the header
-``non_finite``      time, opening, a pressure (or the temperature) is missing, not a
-                    number, NaN or infinite
+``malformed``       the line has a different number of fields than the header, or a
+                    field holds text that is not a number (``ERR``, ``abc``)
+``non_finite``      time, opening, a pressure (or the temperature) is missing (empty or
+                    absent), NaN or infinite
 ``out_of_range``    opening more than ``opening_margin`` (0.5 %) outside 0-100 % (within
                     it the opening is clipped to the travel), a pressure outside the meters' span
                     [span_lo, span_hi) (at span_hi a meter is saturated), temperature
                     outside 0-100 °C, or p1 (absolute) at or below F_F·p_v
 ``reverse_flow``    Δp < 0: the flow runs backwards; Eq. 4 with this characteristic
                     does not apply
-``frozen``          p1 or p2 has read the same value for ``frozen_samples`` samples in a
-                    row (the flag is raised from that sample on, as an online meter would)
+``frozen``          p1 or p2 has read the same value for ``frozen_time`` (5 s) from the
+                    first to the last sample of the run, or for ``frozen_samples``
+                    samples in a row if set: every sample of the run is flagged,
+                    from its first
 ``choked``          Δp >= F_L²·(p1 − F_F·p_v) (IEC 60534-2-1 via
                     :func:`valvelib.models.cv.choke_dp`, p1 absolute, F_L at the opening):
                     cavitating or flashing, choked flow. The flow is the IEC choked flow,
@@ -48,6 +52,8 @@ stays finite as Δp → 0, where the linearisation does not. The input bounds ar
 ``low_dp``          |Δp| below ``dp_floor`` (default two resolution steps: quantisation
                     alone may then be the whole reading); the flow is kept with its
                     (wide) band
+``time_order``      ``time_s`` is negative or not above the previous sample's (repeated
+                    or backwards): the sample cannot be placed in the log's time
 ==================  ====================================================================
 
 The opening channel is not checked for frozen readings: a valve at rest reads a constant
@@ -55,12 +61,15 @@ opening.
 
 Everything per sample is one numba kernel (:func:`soft_meter_kernel`), run on whole arrays
 (:meth:`SoftFlowMeter.estimate`) or block by block on a CSV log
-(:meth:`SoftFlowMeter.prepare` / :func:`estimate_flow_file`) with its state (the frozen-run
-counters) carried from block to block, so the streamed result equals the one-shot one.
+(:meth:`SoftFlowMeter.prepare` / :func:`estimate_flow_file`) with its state (the current
+runs of readings and the previous time) carried from block to block, and the samples of a
+run that may still become frozen held back to the next block, so the streamed result
+equals the one-shot one whatever the block size.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time as _time
@@ -97,17 +106,22 @@ from ..models.water import water_specific_gravity, water_vapour_pressure
 
 __all__ = ["FLAG_NAMES", "FLAG_BITS", "BAD_FLAGS", "OUTPUT_COLUMNS", "SoftFlowMeter",
            "FlowEstimate", "SoftMeterSummary", "FlowJob", "estimate_flow",
-           "estimate_flow_file", "soft_meter_kernel", "flag_text"]
+           "estimate_flow_file", "soft_meter_kernel", "frozen_runs", "flag_text", "MAX_RUN"]
 
 #: Flag names in bit order (bit k is 1 << k).
 FLAG_NAMES = ("malformed", "non_finite", "out_of_range", "reverse_flow", "frozen", "choked",
-              "low_dp")
+              "low_dp", "time_order")
 #: Bit of each flag.
 FLAG_BITS = {name: 1 << k for k, name in enumerate(FLAG_NAMES)}
-_MALFORMED, _NON_FINITE, _OUT_OF_RANGE, _REVERSE, _FROZEN, _CHOKED, _LOW_DP = (
+_MALFORMED, _NON_FINITE, _OUT_OF_RANGE, _REVERSE, _FROZEN, _CHOKED, _LOW_DP, _TIME_ORDER = (
     FLAG_BITS[n] for n in FLAG_NAMES)
 #: Flags that make a sample bad (its flow fields empty).
-BAD_FLAGS = _MALFORMED | _NON_FINITE | _OUT_OF_RANGE | _REVERSE | _FROZEN
+BAD_FLAGS = _MALFORMED | _NON_FINITE | _OUT_OF_RANGE | _REVERSE | _FROZEN | _TIME_ORDER
+#: A run of this many identical readings is frozen whatever its duration (it also bounds
+#: the samples the streamed meter holds back while a run is undecided).
+MAX_RUN = 1 << 20
+#: Column names of the value slots (:data:`valvelib.io.plant_log.SLOT_TIME` ...).
+_SLOT_NAMES = ("time_s", "opening_pct", "p1_pa", "p2_pa", "temperature_c")
 #: Columns of the output CSV (units in the names).
 OUTPUT_COLUMNS = ("time_s", "flow_m3_per_s", "flow_low_m3_per_s", "flow_high_m3_per_s",
                   "flags")
@@ -170,16 +184,85 @@ def _grid(x, lo, step, vs):
 
 
 @njit(cache=True, nogil=True)
-def soft_meter_kernel(values, malformed, has_temperature, cv_tab, res_x, res_v, rel_u, fl_x,
-                      fl_v, sg0, ffpv0, sg_t, ffpv_t, patm, span_lo, span_hi, dp_err, p1_err,
-                      dp_floor, frozen_n, x_margin, state, q, q_lo, q_hi, flags):
+def frozen_runs(values, state, frozen_n, frozen_t, final, frozen):
+    """Mark the samples of frozen p1 or p2 runs; return how many samples are decided.
+
+    A run is a sequence of identical finite readings of one meter; it is frozen when it
+    holds ``frozen_n`` samples (0: no count limit), spans ``frozen_t`` seconds from its first
+    to its last sample (0: no time limit) or holds :data:`MAX_RUN` samples, and then every
+    sample of it is marked. ``values`` is (n, 5) as in :func:`soft_meter_kernel`; ``state``
+    is (2, 4): for p1 and p2 the value, sample count, start time and frozen status of the
+    run that ends just before ``values[0]`` (NaN, 0, NaN, 0: none), updated in place to the
+    run before the first undecided sample. Unless ``final``, the samples from the start of
+    a run still open at the end and not yet frozen are undecided (the run may still grow
+    long enough): the returned count ``cut`` excludes them, and they are to be passed again
+    at the head of the next block. ``frozen`` (bool, n) is written for every sample.
+    """
+    n = values.shape[0]
+    enabled = frozen_n > 0 or frozen_t > 0.0
+    t = values[:, 0]
+    mask = np.zeros((2, n), dtype=np.bool_)
+    val = np.empty((2, n))
+    cnt = np.empty((2, n))
+    tst = np.empty((2, n))
+    cut = n
+    for ch in range(2):
+        last = state[ch, 0]
+        count = state[ch, 1]
+        t0 = state[ch, 2]
+        fz = state[ch, 3] > 0.0
+        start = 0
+        for i in range(n):
+            v = values[i, 2 + ch]
+            if math.isfinite(v) and v == last:
+                count += 1.0
+                if fz:
+                    mask[ch, i] = True
+                elif enabled and ((frozen_n > 0 and count >= frozen_n)
+                                  or (frozen_t > 0.0 and t[i] - t0 >= frozen_t)
+                                  or count >= MAX_RUN):
+                    fz = True
+                    for j in range(start, i + 1):
+                        mask[ch, j] = True
+            else:
+                last = v if math.isfinite(v) else math.nan
+                count = 1.0 if math.isfinite(v) else 0.0
+                t0 = t[i]
+                fz = False
+                start = i
+            val[ch, i] = last
+            cnt[ch, i] = count
+            tst[ch, i] = t0
+        if enabled and not final and math.isfinite(last) and not fz:
+            cut = min(cut, start)
+    for ch in range(2):
+        if cut > 0:
+            k = cut - 1
+            state[ch, 0] = val[ch, k]
+            state[ch, 1] = cnt[ch, k]
+            state[ch, 2] = tst[ch, k]
+            state[ch, 3] = 1.0 if mask[ch, k] else 0.0
+    for i in range(n):
+        frozen[i] = mask[0, i] or mask[1, i]
+    return cut
+
+
+@njit(cache=True, nogil=True)
+def soft_meter_kernel(values, malformed, text_slots, frozen, has_temperature, cv_tab, res_x,
+                      res_v, rel_u, fl_x, fl_v, sg0, ffpv0, sg_t, ffpv_t, patm, span_lo,
+                      span_hi, dp_err, p1_err, dp_floor, x_margin, check_time, state, q, q_lo,
+                      q_hi, flags):
     """Eq. 4, its band and its flags for each sample (see the module docstring).
 
     ``values`` is (n, 5): time [s], opening [%], p1, p2 [Pa gauge], temperature [°C];
-    ``state`` is [last p1, its run length, last p2, its run length], updated in place.
+    ``text_slots`` the bit set of the slots whose field was text (malformed, not a missing
+    value); ``frozen`` the samples of frozen runs (:func:`frozen_runs`); ``check_time``
+    False skips ``time_order`` (no times given); ``state`` is [time of the previous
+    sample], updated in place.
     Writes ``q``, ``q_lo``, ``q_hi`` [m³/s] (NaN for a bad sample) and ``flags``.
     """
     n = values.shape[0]
+    n_slots = 5 if has_temperature else 4
     for i in range(n):
         t = values[i, 0]
         x = values[i, 1]
@@ -189,29 +272,17 @@ def soft_meter_kernel(values, malformed, has_temperature, cv_tab, res_x, res_v, 
         f = 0
         if malformed[i]:
             f |= _MALFORMED
-        fin = (math.isfinite(t) and math.isfinite(x) and math.isfinite(p1)
-               and math.isfinite(p2) and (not has_temperature or math.isfinite(temp)))
-        if not fin:
-            f |= _NON_FINITE
-        if math.isfinite(p1):
-            if p1 == state[0]:
-                state[1] += 1.0
-            else:
-                state[0] = p1
-                state[1] = 1.0
-        else:
-            state[0] = math.nan
-            state[1] = 0.0
-        if math.isfinite(p2):
-            if p2 == state[2]:
-                state[3] += 1.0
-            else:
-                state[2] = p2
-                state[3] = 1.0
-        else:
-            state[2] = math.nan
-            state[3] = 0.0
-        if frozen_n > 0 and (state[1] >= frozen_n or state[3] >= frozen_n):
+        fin = True
+        for k in range(n_slots):
+            if not math.isfinite(values[i, k]):
+                fin = False
+                if not (text_slots[i] >> k) & 1:
+                    f |= _NON_FINITE
+        if check_time and math.isfinite(t):
+            if t < 0.0 or t <= state[0]:
+                f |= _TIME_ORDER
+            state[0] = t
+        if frozen[i]:
             f |= _FROZEN
         qq = math.nan
         lo = math.nan
@@ -322,6 +393,11 @@ class SoftMeterSummary:
         Samples carrying each flag.
     first_line : dict
         Line of the log where each flag first appears (absent if never).
+    first_column : dict
+        For ``malformed``, ``non_finite`` and ``time_order``: the column of that first
+        sample's problem (``malformed`` with a wrong number of fields: ``"fields"``).
+    notes : list of str
+        What the meter assumed about the log (e.g. a temperature column it did not use).
     flow_mean, flow_min, flow_max : float
         Over the valid samples [m³/s] (NaN if none).
     elapsed : float
@@ -334,6 +410,8 @@ class SoftMeterSummary:
     valid: int = 0
     counts: dict = field(default_factory=lambda: dict.fromkeys(FLAG_NAMES, 0))
     first_line: dict = field(default_factory=dict)
+    first_column: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
     flow_mean: float = math.nan
     flow_min: float = math.nan
     flow_max: float = math.nan
@@ -351,12 +429,18 @@ class SoftMeterSummary:
                f"({self.rate:.3g} samples/s)",
                f"  valid samples  {self.valid} ({share:.2f} %)"]
         for name in FLAG_NAMES:
-            at = f" (first at line {self.first_line[name]})" if name in self.first_line else ""
+            at = ""
+            if name in self.first_line:
+                col = self.first_column.get(name)
+                what = ("" if col is None else ", the line's number of fields" if col == "fields"
+                        else f", column {col}")
+                at = f" (first at line {self.first_line[name]}{what})"
             out.append(f"  {name:<14} {self.counts[name]} samples{at}")
         if self.valid:
             out.append(f"  flow           mean {self.flow_mean:.6g} m³/s, min "
                        f"{self.flow_min:.6g} m³/s, max {self.flow_max:.6g} m³/s "
                        f"({self.flow_mean * 3600:.5g} m³/h mean)")
+        out.extend(f"  note: {note}" for note in self.notes)
         return out
 
 
@@ -391,8 +475,13 @@ class SoftFlowMeter:
         p_c of the liquid [Pa] (F_F of IEC 60534-2-1).
     dp_floor : float or None
         |Δp| below which a sample is flagged ``low_dp`` [Pa]; default two resolution steps.
+    frozen_time : float
+        A run of identical p1 or p2 readings lasting this long from its first to its last
+        sample flags ``frozen``, every sample of it [s], >= 0; 0 turns the time limit off;
+        default 5 s (needs the sample times).
     frozen_samples : int
-        Identical p1 or p2 readings in a row that flag ``frozen``, >= 2; 0 turns it off.
+        A run of this many identical readings flags ``frozen`` too, >= 2; default 0 (no
+        count limit). A run of :data:`MAX_RUN` samples is frozen whatever the limits.
     opening_margin : float
         Readings of the opening up to this far outside 0-100 % are clipped to the travel
         (a positioner's reading scatters around its end stops); farther ones flag
@@ -412,7 +501,8 @@ class SoftFlowMeter:
     atmospheric_pressure: float = 101325.0
     critical_pressure: float = 22.064e6
     dp_floor: float | None = None
-    frozen_samples: int = 10
+    frozen_time: float = 5.0
+    frozen_samples: int = 0
     opening_margin: float = 0.5
 
     def __post_init__(self):
@@ -455,11 +545,13 @@ class SoftFlowMeter:
         if n != 0:
             n = check_int_at_least(n, "frozen_samples", 2)
         object.__setattr__(self, "frozen_samples", int(n))
+        object.__setattr__(self, "frozen_time",
+                           float(check_nonnegative(self.frozen_time, "frozen_time", "s")))
         object.__setattr__(self, "_cv_tab", np.ascontiguousarray(
             self.characteristic.kernel_table(), dtype=float))
 
     @classmethod
-    def from_valve(cls, valve, *, frozen_samples: int = 10,
+    def from_valve(cls, valve, *, frozen_time: float = 5.0, frozen_samples: int = 0,
                    dp_floor: float | None = None) -> "SoftFlowMeter":
         """The soft meter of a valve file (a :class:`ValveSpec` or its path).
 
@@ -467,8 +559,10 @@ class SoftFlowMeter:
         ----------
         valve : ValveSpec or str or pathlib.Path
             The valve.
+        frozen_time : float
+            See the class; default 5 s [s].
         frozen_samples : int
-            See the class; default 10 samples.
+            See the class; default 0 (no count limit).
         dp_floor : float, optional
             See the class [Pa].
         """
@@ -481,7 +575,7 @@ class SoftFlowMeter:
                    cv_uncertainty=spec.cv_uncertainty, cv_residual_openings=rx,
                    cv_residual=rv, atmospheric_pressure=spec.atmospheric_pressure,
                    critical_pressure=spec.critical_pressure, dp_floor=dp_floor,
-                   frozen_samples=frozen_samples)
+                   frozen_time=frozen_time, frozen_samples=frozen_samples)
 
     # ---------------------------------------------------------------- bounds
     @property
@@ -502,11 +596,21 @@ class SoftFlowMeter:
         return critical_pressure_ratio(self.vapour_pressure, self.critical_pressure) \
             * self.vapour_pressure
 
-    def new_state(self) -> np.ndarray:
-        """Fresh kernel state (no frozen run yet)."""
-        return np.array([math.nan, 0.0, math.nan, 0.0])
+    def new_state(self) -> dict:
+        """Fresh state of a stream of samples: no run of readings, no previous time."""
+        runs = np.zeros((2, 4))
+        runs[:, 0] = runs[:, 2] = math.nan
+        return {"runs": runs, "time": np.array([math.nan])}
 
-    def _run(self, values, malformed, has_temperature, state):
+    def _frozen(self, values, state, final):
+        """The frozen samples of ``values`` and how many of them are decided."""
+        frozen = np.zeros(values.shape[0], dtype=np.bool_)
+        cut = frozen_runs(values, state["runs"], self.frozen_samples, self.frozen_time,
+                          bool(final), frozen)
+        return frozen, cut
+
+    def _run(self, values, malformed, text_slots, frozen, has_temperature, state,
+             check_time=True):
         if has_temperature and not self.water:
             raise ValueError("temperature_c applies only to water: this valve's liquid is "
                              "given by its specific gravity")
@@ -515,13 +619,13 @@ class SoftFlowMeter:
         flags = np.empty(n, dtype=np.uint16)
         sg_t, ffpv_t = _water_tables() if has_temperature else (np.ones(1), np.zeros(1))
         m = self.meter
-        soft_meter_kernel(values, malformed, bool(has_temperature), self._cv_tab,
-                          self.cv_residual_openings, self.cv_residual, self.cv_uncertainty,
-                          self.fl_openings, self.fl_values, self.specific_gravity,
-                          self._ffpv(), sg_t, ffpv_t, self.atmospheric_pressure,
-                          float(m.span_lo), float(m.span_hi), self.dp_error, self.p1_error,
-                          self.dp_floor, self.frozen_samples, self.opening_margin, state, q,
-                          lo, hi, flags)
+        soft_meter_kernel(values, malformed, text_slots, frozen, bool(has_temperature),
+                          self._cv_tab, self.cv_residual_openings, self.cv_residual,
+                          self.cv_uncertainty, self.fl_openings, self.fl_values,
+                          self.specific_gravity, self._ffpv(), sg_t, ffpv_t,
+                          self.atmospheric_pressure, float(m.span_lo), float(m.span_hi),
+                          self.dp_error, self.p1_error, self.dp_floor, self.opening_margin,
+                          bool(check_time), state["time"], q, lo, hi, flags)
         return q, lo, hi, flags
 
     def estimate(self, opening, p1, p2, temperature_c=None, time=None) -> FlowEstimate:
@@ -536,7 +640,9 @@ class SoftFlowMeter:
         temperature_c : array_like, optional
             Water temperature of each sample [°C] (water only).
         time : array_like, optional
-            Sample times [s] (a NaN time flags ``non_finite``, as in a log).
+            Sample times [s] (a NaN time flags ``non_finite`` and one not above the
+            previous sample's ``time_order``, as in a log). Without times only
+            ``frozen_samples`` (and :data:`MAX_RUN`) can make a run frozen.
 
         Returns
         -------
@@ -570,8 +676,11 @@ class SoftFlowMeter:
                 raise ValueError(f"temperature_c must have one value per sample ({n}), "
                                  f"got {tc.size}")
             values[:, SLOT_TEMPERATURE] = tc
-        q, lo, hi, flags = self._run(values, np.zeros(n, dtype=np.bool_), has_t,
-                                     self.new_state())
+        state = self.new_state()
+        frozen, _ = self._frozen(values, state, final=True)
+        q, lo, hi, flags = self._run(values, np.zeros(n, dtype=np.bool_),
+                                     np.zeros(n, dtype=np.int64), frozen, has_t, state,
+                                     check_time=time is not None)
         return FlowEstimate(flow=q, flow_low=lo, flow_high=hi, flags=flags,
                             time=None if time is None else values[:, 0].copy())
 
@@ -592,22 +701,33 @@ class SoftFlowMeter:
         LogFormatError
             The log cannot be read or lacks a column.
         ValueError
-            A temperature column for a liquid that is not water, or ``out`` is the log.
+            ``out`` is the log.
         OSError
             The output cannot be written.
+
+        A ``temperature_c`` column sets the water's G and p_v sample by sample; for a liquid
+        given by its specific gravity it is not used (the valve file's G and p_v apply) and
+        the summary says so in a note.
         """
         header = read_log_header(log)
+        notes = []
+        use_temperature = header.has_temperature
         if header.has_temperature and not self.water:
-            raise ValueError(f"{header.path}: has temperature_c, but the valve's liquid is "
-                             "given by its specific gravity (a temperature applies to water "
-                             "only)")
+            use_temperature = False
+            header = dataclasses.replace(header, has_temperature=False, slots=np.where(
+                header.slots == SLOT_TEMPERATURE, -1, header.slots))
+            notes.append(f"the log's temperature_c is not used: the valve file gives the "
+                         f"liquid's specific gravity G = {self.specific_gravity:g} (and "
+                         f"vapour pressure {self.vapour_pressure:g} Pa), which apply to "
+                         "every sample")
         out = Path(out)
         if out.exists() and os.path.samefile(out, header.path):
             raise ValueError(f"{out}: the output would overwrite the log")
         if out.is_dir():
             raise IsADirectoryError(21, "Is a directory", str(out))
         fh = open(out, "wb")
-        return FlowJob(meter=self, header=header, out=out, fh=fh, block_bytes=block_bytes)
+        return FlowJob(meter=self, header=header, out=out, fh=fh, block_bytes=block_bytes,
+                       use_temperature=use_temperature, notes=notes)
 
 
 @dataclass
@@ -619,30 +739,51 @@ class FlowJob:
     out: Path
     fh: object
     block_bytes: int = BLOCK_BYTES
+    use_temperature: bool = True
+    notes: list = field(default_factory=list)
 
     def run(self) -> SoftMeterSummary:
-        """Stream the log through the meter into the output; return the summary."""
+        """Stream the log through the meter into the output; return the summary.
+
+        The samples of a run of identical readings that may still become frozen are held
+        back at the end of a block and estimated with the next one (at most the samples of
+        one run: ``frozen_time``, ``frozen_samples`` or :data:`MAX_RUN`), so the output does
+        not depend on the block size.
+        """
         t0 = _time.perf_counter()
-        summary = SoftMeterSummary(log=self.header.path, out=self.out)
+        summary = SoftMeterSummary(log=self.header.path, out=self.out, notes=list(self.notes))
         state = self.meter.new_state()
-        total = 0.0
+        totals = [0.0]
         blocks = iter_log_blocks(self.header, self.block_bytes)
+
+        def emit(block, final):
+            frozen, cut = self.meter._frozen(block.values, state, final)
+            done = block if cut == len(block) else block.take(0, cut)
+            if cut:
+                q, lo, hi, flags = self.meter._run(
+                    done.values, done.malformed, done.text_slots, frozen[:cut],
+                    self.use_temperature, state)
+                self.fh.write(_format(done, q, lo, hi, flags))
+                _tally(summary, done, q, flags)
+                good = (flags & BAD_FLAGS) == 0
+                totals[0] += float(np.sum(q[good]))
+            return None if cut == len(block) else block.take(cut, len(block))
+
         # One worker reads and parses the next block while this thread estimates and
         # writes the current one (the kernels release the GIL): two blocks in memory.
+        held = None
         try:
             with ThreadPoolExecutor(max_workers=1) as pool:
                 self.fh.write((",".join(OUTPUT_COLUMNS) + "\n").encode())
                 pending = pool.submit(next, blocks, None)
                 while (block := pending.result()) is not None:
                     pending = pool.submit(next, blocks, None)
-                    q, lo, hi, flags = self.meter._run(block.values, block.malformed,
-                                                       self.header.has_temperature, state)
-                    self.fh.write(_format(block, q, lo, hi, flags))
-                    _tally(summary, block, q, flags)
-                    good = (flags & BAD_FLAGS) == 0
-                    total += float(np.sum(q[good]))
+                    held = emit(block if held is None else LogBlock.join(held, block), False)
+                if held is not None:
+                    emit(held, True)
         finally:
             self.fh.close()
+        total = totals[0]
         if summary.valid:
             summary.flow_mean = total / summary.valid
         summary.elapsed = _time.perf_counter() - t0
@@ -670,11 +811,31 @@ def _tally(summary: SoftMeterSummary, block: LogBlock, q, flags):
             hit = np.flatnonzero(flags & FLAG_BITS[name])
             if hit.size:
                 summary.counts[name] += int(hit.size)
-                summary.first_line.setdefault(name, int(block.lines[hit[0]]))
+                if name not in summary.first_line:
+                    summary.first_line[name] = int(block.lines[hit[0]])
+                    column = _first_column(name, block, hit[0])
+                    if column is not None:
+                        summary.first_column[name] = column
+
+
+def _first_column(name: str, block: LogBlock, i: int):
+    """The column behind flag ``name`` on sample ``i`` (None if not one column's)."""
+    if name == "time_order":
+        return "time_s"
+    if name == "malformed":
+        text = int(block.text_slots[i])
+        slots = [k for k in range(len(_SLOT_NAMES)) if text >> k & 1]
+        return _SLOT_NAMES[slots[0]] if slots else "fields"
+    if name == "non_finite":
+        text = int(block.text_slots[i])
+        for k, col in enumerate(_SLOT_NAMES):
+            if not (text >> k & 1) and not math.isfinite(block.values[i, k]):
+                return col
+    return None
 
 
 def estimate_flow(valve, opening, p1, p2, temperature_c=None, time=None, *,
-                  frozen_samples: int = 10) -> FlowEstimate:
+                  frozen_time: float = 5.0, frozen_samples: int = 0) -> FlowEstimate:
     """Eq. 4 with its band and flags for arrays of samples of a valve file's valve.
 
     Parameters
@@ -689,19 +850,23 @@ def estimate_flow(valve, opening, p1, p2, temperature_c=None, time=None, *,
         Water temperature [°C].
     time : array_like, optional
         Sample times [s].
+    frozen_time : float
+        Duration of a run of identical p1 or p2 readings that flags it ``frozen`` [s]
+        (0: no time limit; needs ``time``).
     frozen_samples : int
-        Identical p1 or p2 readings in a row that flag ``frozen`` (0: off).
+        Length of such a run that flags it ``frozen`` (0: no count limit).
 
     Returns
     -------
     FlowEstimate
     """
-    meter = SoftFlowMeter.from_valve(valve, frozen_samples=frozen_samples)
+    meter = SoftFlowMeter.from_valve(valve, frozen_time=frozen_time,
+                                     frozen_samples=frozen_samples)
     return meter.estimate(opening, p1, p2, temperature_c=temperature_c, time=time)
 
 
-def estimate_flow_file(log, valve, out, *, frozen_samples: int = 10,
-                       block_bytes: int = BLOCK_BYTES) -> SoftMeterSummary:
+def estimate_flow_file(log, valve, out, *, frozen_time: float = 5.0,
+                       frozen_samples: int = 0, block_bytes: int = BLOCK_BYTES) -> SoftMeterSummary:
     """The soft flow meter on a plant log CSV, streamed into an output CSV.
 
     Reads ``time_s, opening_pct, p1_pa, p2_pa`` [, ``temperature_c``] (gauge pressures;
@@ -716,8 +881,11 @@ def estimate_flow_file(log, valve, out, *, frozen_samples: int = 10,
         The valve file.
     out : str or pathlib.Path
         Output CSV.
+    frozen_time : float
+        Duration of a run of identical p1 or p2 readings that flags it ``frozen`` [s]
+        (0: no time limit).
     frozen_samples : int
-        Identical p1 or p2 readings in a row that flag ``frozen`` (0: off).
+        Length of such a run that flags it ``frozen`` (0: no count limit).
     block_bytes : int
         Bytes of log per block.
 
@@ -725,6 +893,7 @@ def estimate_flow_file(log, valve, out, *, frozen_samples: int = 10,
     -------
     SoftMeterSummary
     """
-    meter = SoftFlowMeter.from_valve(valve, frozen_samples=frozen_samples)
+    meter = SoftFlowMeter.from_valve(valve, frozen_time=frozen_time,
+                                     frozen_samples=frozen_samples)
     return meter.prepare(log, out, block_bytes=block_bytes).run()
 

@@ -14,9 +14,11 @@ column              unit       meaning
 
 Other columns (tag names, status words) are allowed and ignored. Lines starting with
 ``#`` are comments and blank lines are skipped, before or after the header; every other
-line is one sample. A sample is never dropped: a field that is empty or not a number reads
-as NaN, and a line with a different number of fields than the header is marked
-*malformed*, so the estimator above this layer can flag it.
+line is one sample. A sample is never dropped: a field that is empty, ``nan`` or ``inf``
+(any case, signed) reads as NaN or ±inf (a *missing* value), a field of text that is not a
+number (``ERR``, ``abc``) reads as NaN and marks the sample *malformed* (the column is
+noted in :attr:`LogBlock.text_slots`), and so does a line with a different number of
+fields than the header, so the estimator above this layer can flag it.
 
 The file is read in blocks of whole lines (a few MiB, :data:`BLOCK_BYTES`) and parsed by a
 numba kernel, so a log of any length runs in bounded memory. A number is parsed exactly
@@ -105,11 +107,15 @@ class LogBlock:
         (n, 5) float64: time [s], opening [%], p1 [Pa], p2 [Pa], temperature [°C]
         (NaN where a field is missing or not a number, or the log has no temperature).
     malformed : numpy.ndarray
-        bool, True where the line's number of fields differs from the header's.
+        bool, True where the line's number of fields differs from the header's or a field
+        holds text that is not a number.
     time_start, time_end : numpy.ndarray
         Byte span of each sample's ``time_s`` text (empty when it is not a number).
     lines : numpy.ndarray
         Line number of each sample (1-based).
+    text_slots : numpy.ndarray
+        int64 bit set per sample: bit ``k`` when the field of slot ``k`` (``SLOT_*``) holds
+        text that is not a number (such a sample is also :attr:`malformed`); None: none.
     """
 
     buf: np.ndarray
@@ -118,9 +124,41 @@ class LogBlock:
     time_start: np.ndarray
     time_end: np.ndarray
     lines: np.ndarray
+    text_slots: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.text_slots is None:
+            object.__setattr__(self, "text_slots", np.zeros(len(self), dtype=np.int64))
 
     def __len__(self) -> int:
         return int(self.values.shape[0])
+
+    def take(self, start: int, stop: int) -> "LogBlock":
+        """Samples ``start:stop`` as a block of their own (their time texts copied)."""
+        ts, te = self.time_start[start:stop], self.time_end[start:stop]
+        lengths = te - ts
+        offsets = np.concatenate(([0], np.cumsum(lengths)))
+        index = np.repeat(ts - offsets[:-1], lengths) + np.arange(offsets[-1])
+        return LogBlock(buf=self.buf[index],
+                        values=self.values[start:stop].copy(),
+                        malformed=self.malformed[start:stop].copy(),
+                        time_start=offsets[:-1].astype(np.int64),
+                        time_end=offsets[1:].astype(np.int64),
+                        lines=self.lines[start:stop].copy(),
+                        text_slots=self.text_slots[start:stop].copy())
+
+    @staticmethod
+    def join(first: "LogBlock", second: "LogBlock") -> "LogBlock":
+        """The samples of ``first`` then those of ``second``, as one block."""
+        shift = first.buf.size
+        return LogBlock(buf=np.concatenate([first.buf, second.buf]),
+                        values=np.concatenate([first.values, second.values]),
+                        malformed=np.concatenate([first.malformed, second.malformed]),
+                        time_start=np.concatenate([first.time_start,
+                                                   second.time_start + shift]),
+                        time_end=np.concatenate([first.time_end, second.time_end + shift]),
+                        lines=np.concatenate([first.lines, second.lines]),
+                        text_slots=np.concatenate([first.text_slots, second.text_slots]))
 
 
 # ------------------------------------------------------------------------- kernels
@@ -204,13 +242,42 @@ def _parse_float(buf, s, e):
             v /= 1e22
             exp10 += 22
         v /= _POW10[-exp10]
-    if not math.isfinite(v):
-        return math.nan, False, start, end
+    if not math.isfinite(v):  # a number too large for a double: infinite, not text
+        return (-math.inf if neg else math.inf), False, start, end
     return (-v if neg else v), True, start, end
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _lower(c):
+    return c + 32 if 65 <= c <= 90 else c
+
+
 @njit(cache=True, nogil=True)
-def _parse_block(buf, slots, first_line, values, malformed, tstart, tend, lines):
+def _is_text(buf, s, e):
+    """True if buf[s:e] (trimmed) is text that is not a number, nan or inf (any case)."""
+    while s < e and _is_space(buf[s]):
+        s += 1
+    while e > s and _is_space(buf[e - 1]):
+        e -= 1
+    if s == e:
+        return False
+    if buf[s] == 45 or buf[s] == 43:
+        s += 1
+    n = e - s
+    if n == 3 and _lower(buf[s]) == 110 and _lower(buf[s + 1]) == 97 \
+            and _lower(buf[s + 2]) == 110:  # nan
+        return False
+    if n == 3 or n == 8:  # inf, infinity
+        word = (105, 110, 102, 105, 110, 105, 116, 121)
+        for k in range(n):
+            if _lower(buf[s + k]) != word[k]:
+                return True
+        return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _parse_block(buf, slots, first_line, values, malformed, tstart, tend, lines, text):
     """Parse the whole lines of ``buf``; return the number of samples and of lines."""
     n = buf.size
     n_fields = slots.size
@@ -229,6 +296,7 @@ def _parse_block(buf, slots, first_line, values, malformed, tstart, tend, lines)
                 values[row, s] = math.nan
             tstart[row] = 0
             tend[row] = 0
+            text[row] = 0
             f = 0
             fs = i
             p = i
@@ -242,12 +310,14 @@ def _parse_block(buf, slots, first_line, values, malformed, tstart, tend, lines)
                             if slot == 0 and ok:
                                 tstart[row] = a
                                 tend[row] = b
+                            elif not ok and math.isnan(v) and _is_text(buf, fs, p):
+                                text[row] |= 1 << slot
                     f += 1
                     if p == j:
                         break
                     fs = p + 1
                 p += 1
-            malformed[row] = f != n_fields
+            malformed[row] = f != n_fields or text[row] != 0
             lines[row] = line
             row += 1
         line += 1
@@ -419,9 +489,12 @@ def _parse(buf: bytes, slots, first_line):
     tstart = np.empty(cap, dtype=np.int64)
     tend = np.empty(cap, dtype=np.int64)
     lines = np.empty(cap, dtype=np.int64)
-    n, n_lines = _parse_block(arr, slots, first_line, values, malformed, tstart, tend, lines)
+    text = np.empty(cap, dtype=np.int64)
+    n, n_lines = _parse_block(arr, slots, first_line, values, malformed, tstart, tend, lines,
+                              text)
     block = LogBlock(buf=arr, values=values[:n], malformed=malformed[:n],
-                     time_start=tstart[:n], time_end=tend[:n], lines=lines[:n])
+                     time_start=tstart[:n], time_end=tend[:n], lines=lines[:n],
+                     text_slots=text[:n])
     return block, n_lines
 
 
@@ -473,7 +546,8 @@ def read_plant_log(path) -> dict:
     -------
     dict
         ``time_s`` [s], ``opening_pct`` [%], ``p1_pa``, ``p2_pa`` [Pa gauge],
-        ``temperature_c`` [°C] (only if the log has it), ``malformed`` (bool) and
+        ``temperature_c`` [°C] (only if the log has it), ``malformed`` (bool: a wrong
+        number of fields or a field of text that is not a number) and
         ``line`` (line number): one element per sample, NaN where a field is missing or
         not a number.
 
