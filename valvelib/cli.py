@@ -430,6 +430,8 @@ def _cmd_estimate_flow(args) -> int:
         sys.stderr.write(f"{PROG}: error: writing {args.out} failed: {exc.strerror or exc}\n")
         return 1
     print(f"valve {valve.name} ({args.valve})")
+    for note in valve.notes:
+        print(f"  note: {note}")
     print("\n".join(summary.lines()))
     return 0
 
@@ -474,9 +476,12 @@ def _cmd_design(args) -> int:
     except ValueError as exc:
         return _error(f"{args.valve}: cannot design the position loop: {exc}")
     if args.json:
-        print(json.dumps(_jsonable(design.as_dict()), indent=2))
+        print(json.dumps(_jsonable({**design.as_dict(), "valve_notes": list(valve.notes)}),
+                         indent=2))
     else:
         print("\n".join(design.lines()))
+        for note in valve.notes:
+            print(f"  note: {note}")
     return 0
 
 

@@ -185,3 +185,9 @@ def test_a_bad_torque_log_names_the_key_and_file(tmp_path):
 def test_design_needs_a_valve_spec():
     with pytest.raises(TypeError, match="ValveSpec"):
         design_position_loop("examples/valves/paper-dn100.toml")
+
+
+def test_actuator_source_is_the_valve_file_when_it_gives_the_default_values():
+    d = design_position_loop(load_valve(PAPER))  # [actuator] written out with the defaults
+    assert d.actuator_source == "valve file"
+    assert not any("gives no other values" in note for note in d.notes)

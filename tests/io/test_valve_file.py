@@ -260,7 +260,17 @@ NAME = 'name = "bad"\n'
     (NAME + CV + FLUID + "[pressure_meters]\nspan_hi_pa = -1\n",
      r"\[pressure_meters\]\.span_hi_pa: expected > span_lo_pa = 0 Pa"),
     (NAME + CV + FLUID + "[pressure_meters]\naccuracy = 2\n",
-     r"\[pressure_meters\]\.accuracy: expected a number in \[0, 1\] \[fraction of span\]"),
+     r"\[pressure_meters\]\.accuracy: expected a number in \(0, 0.05\] \[fraction of span\]"),
+    (NAME + CV + FLUID + "[pressure_meters]\naccuracy = 0.25\n",
+     r"\[pressure_meters\]\.accuracy: .*\(got 0.25\); .*percentage typed as a fraction"),
+    (NAME + CV + FLUID + "[pressure_meters]\naccuracy = 0\n",
+     r"\[pressure_meters\]\.accuracy: expected a number in \(0, 0.05\]"),
+    (NAME + CV + FLUID + "[pressure_meters]\nspan_hi_pa = 5.0\n",
+     r"\[pressure_meters\]\.span_hi_pa: expected a span .* >= 10000 Pa \(got 5 Pa: a "
+     r"pressure in bar or kPa typed as Pa\? 5 bar is 500000 Pa\)"),
+    ('name = "x"\nfl = [0.5, 0.6]\n' + CV + FLUID,
+     r"fl: expected one number in \(0, 1\] \(got \[0.5, 0.6\]\); for F_L varying with "
+     r"opening write a \[fl\] table with openings = \[...\] \[%\] and values"),
     (NAME + CV + FLUID + "[pressure_meters]\nresolution_bits = 16.5\n",
      r"\[pressure_meters\]\.resolution_bits: expected an integer in \[1, 32\]"),
     (NAME + CV + FLUID + "[pressure_meters]\nresolution_bits = 12\nresolution_pa = 1\n",
@@ -310,3 +320,24 @@ def test_readme_documents_every_key():
     section = readme[readme.index("## Use it on your own valve"):]
     missing = [key for key, *_ in VALVE_FILE_KEYS if f"`{key}`" not in section]
     assert missing == []
+
+
+def test_table_file_without_the_closed_point_gets_it_with_a_note(tmp_path):
+    (tmp_path / "vendor.csv").write_text("angle_deg,cv\n10,1.7\n45,150\n90,647\n")
+    valve = load_valve(_write(tmp_path, 'name = "v"\n[cv]\nmodel = "table"\n'
+                                        'file = "vendor.csv"\n[fluid]\ntemperature_c = 20\n'))
+    cv = valve.characteristic()
+    assert cv.openings.tolist()[:2] == [0.0, pytest.approx(100 / 9)] and cv.cvs[0] == 0.0
+    assert float(cv.cv(0.0)) == 0.0 and float(cv.cv(100.0)) == pytest.approx(647.0)
+    assert len(valve.notes) == 1 and "the closed point Cv(0) = 0 is added" in valve.notes[0]
+
+
+def test_table_file_with_the_closed_point_has_no_note():
+    valve = load_valve(ROOT / "examples" / "valves" / "siemens-flowrite-4in.toml")
+    assert valve.notes == ()
+
+
+def test_actuator_keys_are_those_the_file_gives(tmp_path):
+    assert load_valve(_write(tmp_path, MINIMAL)).actuator_keys == ()
+    given = load_valve(_write(tmp_path, _with("[actuator]\ninertia_kg_m2 = 0.1032\n"), "b.toml"))
+    assert given.actuator_keys == ("inertia_kg_m2",)

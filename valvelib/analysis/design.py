@@ -221,8 +221,8 @@ class PositionLoopDesign:
     notes : tuple of str
         What the design assumed or had to change.
     actuator_source : str
-        "paper defaults" when the valve file's actuator values are the paper's DN100
-        actuator's (given or left out), else "valve file".
+        "paper defaults" when the valve file gives no ``[actuator]`` keys (the paper's
+        DN100 actuator), else "valve file" (even where its values equal the defaults).
     path : str
         The valve file.
     """
@@ -412,9 +412,7 @@ def design_position_loop(valve: ValveSpec, *, Ts: float = _default("Ts"),
     if not isinstance(valve, ValveSpec):
         raise TypeError("valve must be a ValveSpec (from valvelib.load_valve)")
     act_kw = valve.actuator_params()
-    defaults = {k: _ACT[k].default for k in ("inertia", "damping", "torque_limit",
-                                              "drive_time_constant")}
-    default_actuator = all(act_kw[k] == v for k, v in defaults.items())
+    default_actuator = not valve.actuator_keys  # no [actuator] keys in the file
     notes = []
     fp = valve.friction_params()
     fit = None

@@ -202,9 +202,6 @@ def frozen_runs(values, state, frozen_n, frozen_t, final, frozen):
     enabled = frozen_n > 0 or frozen_t > 0.0
     t = values[:, 0]
     mask = np.zeros((2, n), dtype=np.bool_)
-    val = np.empty((2, n))
-    cnt = np.empty((2, n))
-    tst = np.empty((2, n))
     cut = n
     for ch in range(2):
         last = state[ch, 0]
@@ -230,17 +227,30 @@ def frozen_runs(values, state, frozen_n, frozen_t, final, frozen):
                 t0 = t[i]
                 fz = False
                 start = i
-            val[ch, i] = last
-            cnt[ch, i] = count
-            tst[ch, i] = t0
         if enabled and not final and math.isfinite(last) and not fz:
             cut = min(cut, start)
-    for ch in range(2):
-        if cut > 0:
+    if cut > 0:
+        for ch in range(2):  # the run holding sample cut - 1, as the next block starts it
             k = cut - 1
-            state[ch, 0] = val[ch, k]
-            state[ch, 1] = cnt[ch, k]
-            state[ch, 2] = tst[ch, k]
+            v = values[k, 2 + ch]
+            if not math.isfinite(v):
+                state[ch, 0] = math.nan
+                state[ch, 1] = 0.0
+                state[ch, 2] = t[k]
+                state[ch, 3] = 0.0
+                continue
+            r = k
+            while r > 0 and values[r - 1, 2 + ch] == v:
+                r -= 1
+            if r == 0 and v == state[ch, 0]:  # the run goes on from the previous block
+                count = state[ch, 1] + k + 1
+                t0 = state[ch, 2]
+            else:
+                count = float(k - r + 1)
+                t0 = t[r]
+            state[ch, 0] = v
+            state[ch, 1] = count
+            state[ch, 2] = t0
             state[ch, 3] = 1.0 if mask[ch, k] else 0.0
     for i in range(n):
         frozen[i] = mask[0, i] or mask[1, i]
@@ -758,7 +768,7 @@ class FlowJob:
 
         def emit(block, final):
             frozen, cut = self.meter._frozen(block.values, state, final)
-            done = block if cut == len(block) else block.take(0, cut)
+            done = block if cut == len(block) else block.head(cut)
             if cut:
                 q, lo, hi, flags = self.meter._run(
                     done.values, done.malformed, done.text_slots, frozen[:cut],

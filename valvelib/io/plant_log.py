@@ -133,6 +133,13 @@ class LogBlock:
     def __len__(self) -> int:
         return int(self.values.shape[0])
 
+    def head(self, stop: int) -> "LogBlock":
+        """The first ``stop`` samples, sharing this block's arrays (no copy)."""
+        return LogBlock(buf=self.buf, values=self.values[:stop],
+                        malformed=self.malformed[:stop], time_start=self.time_start[:stop],
+                        time_end=self.time_end[:stop], lines=self.lines[:stop],
+                        text_slots=self.text_slots[:stop])
+
     def take(self, start: int, stop: int) -> "LogBlock":
         """Samples ``start:stop`` as a block of their own (their time texts copied)."""
         ts, te = self.time_start[start:stop], self.time_end[start:stop]

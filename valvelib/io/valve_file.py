@@ -56,9 +56,14 @@ from ..models.instruments import Instrument, pressure_meter
 from ..models.water import water_properties
 from .csv_readers import CsvFormatError, CvData, read_cv_csv
 
-__all__ = ["ValveFileError", "ValveSpec", "load_valve", "VALVE_FILE_KEYS", "PIPE_LOOP_DEFAULTS"]
+__all__ = ["ValveFileError", "ValveSpec", "load_valve", "VALVE_FILE_KEYS", "PIPE_LOOP_DEFAULTS",
+           "MIN_SPAN_PA", "MAX_ACCURACY"]
 
 _INF = math.inf
+#: Plausibility of the pressure meters: the smallest span [Pa] and the largest accuracy
+#: class [fraction of span] a valve file may give (beyond them, likely a unit mistake).
+MIN_SPAN_PA = 10e3
+MAX_ACCURACY = 0.05
 
 
 class ValveFileError(ValueError):
@@ -76,6 +81,7 @@ class _Key:
     default_text: str = ""
     doc: str = ""
     choices: tuple = ()
+    hint: str = ""
 
     def expected(self) -> str:
         if self.kind == "choice":
@@ -117,7 +123,9 @@ _TOP = {
                default_text=f"{BUTTERFLY_FL}",
                doc="liquid pressure-recovery factor F_L (IEC 60534-2-1), one value or a "
                    "[fl] table; default the IEC typical value of a swing-through butterfly "
-                   "disk at 70°"),
+                   "disk at 70°",
+               hint="for F_L varying with opening write a [fl] table with openings = [...] "
+                    "[%] and values = [...] [-]"),
 }
 _SECTIONS = {
     "cv": {
@@ -166,8 +174,11 @@ _SECTIONS = {
                            doc="lower range value"),
         "span_hi_pa": _Key("number", "Pa", default=_PM.span_hi, default_text="500e3",
                            doc="upper range value"),
-        "accuracy": _Key("number", "fraction of span", 0.0, 1.0, default=_PM.accuracy,
-                         default_text=f"{_PM.accuracy}", doc="accuracy class"),
+        "accuracy": _Key("number", "fraction of span", 0.0, MAX_ACCURACY, lo_open=True,
+                         default=_PM.accuracy, default_text=f"{_PM.accuracy}",
+                         doc="accuracy class (a fraction: 0.0025 is ±0.25 %)",
+                         hint="a fraction of span, e.g. 0.0025 for ±0.25 % (a percentage "
+                              "typed as a fraction?)"),
         "noise_std_pa": _Key("number", "Pa", 0.0, default=None,
                              default_text="0.02 % of span",
                              doc="standard deviation of one reading's noise"),
@@ -310,7 +321,8 @@ class _Reader:
         ok = math.isfinite(v) and (v > spec.lo if spec.lo_open else v >= spec.lo) \
             and v <= spec.hi
         if not ok:
-            self.fail(key_path, f"expected {spec.expected()} (got {raw!r})")
+            hint = f"; {spec.hint}" if spec.hint else ""
+            self.fail(key_path, f"expected {spec.expected()} (got {raw!r}){hint}")
         return v
 
     def table(self, section: str, raw) -> dict:
@@ -356,6 +368,10 @@ class ValveSpec:
         Water temperature [°C], or None for another liquid.
     meters : dict
         The pressure meters' datasheet (keys of ``[pressure_meters]``, defaults filled).
+    actuator_keys : tuple of str
+        The keys the file gives in ``[actuator]`` (empty: every value is the default).
+    notes : tuple of str
+        What reading the file added or assumed (e.g. the closed point of a Cv table).
     """
 
     path: Path
@@ -372,6 +388,8 @@ class ValveSpec:
     cv_source: str = ""
     cv_fit: CvFit | None = None
     cv_data: CvData | None = None
+    actuator_keys: tuple = ()
+    notes: tuple = ()
     _characteristic: CvCharacteristic = dataclasses.field(default=None, repr=False)
     _fluid: dict = dataclasses.field(default=None, repr=False)
     _actuator: dict = dataclasses.field(default=None, repr=False)
@@ -510,6 +528,7 @@ class ValveSpec:
             "friction": {k: (str(v) if isinstance(v, Path) else v)
                          for k, v in self._friction.items()},
             "pipe_loop": self.pipe_loop_params(),
+            "actuator_keys": list(self.actuator_keys), "notes": list(self.notes),
         }
 
 
@@ -585,7 +604,8 @@ def load_valve(path) -> ValveSpec:
         path=path, name=name, size_mm=size_mm, source=source, cv_model=cv["model"],
         cv_uncertainty=cv["uncertainty"], cv_source=cv["source"], fl_openings=fl_x, fl_values=fl_v,
         temperature_c=temperature_c, fluid_name=fluid_name, meters=meters,
-        cv_fit=cv["fit"], cv_data=cv["data"], _characteristic=cv["characteristic"],
+        cv_fit=cv["fit"], cv_data=cv["data"], actuator_keys=tuple(act),
+        notes=tuple(cv["notes"]), _characteristic=cv["characteristic"],
         _fluid=fluid, _actuator=actuator, _friction=friction, _pipe_loop=pipe_loop)
 
 
@@ -602,6 +622,10 @@ def _fl(r: _Reader, raw):
         if np.any(np.diff(x) <= 0):
             r.fail("[fl].openings", "expected strictly increasing openings [%]")
         return x, v
+    if isinstance(raw, list):
+        r.fail("fl", f"expected one number in (0, 1] (got {raw!r}); for F_L varying with "
+                     "opening write a [fl] table with openings = [...] [%] and "
+                     "values = [...] [-]")
     value = r.value("fl", _TOP["fl"], raw)
     return np.array([100.0]), np.array([value])
 
@@ -614,7 +638,7 @@ def _cv(r: _Reader, t: dict) -> dict:
     inline = [k for k in ("openings", "cvs") if k in t]
     uncertainty = t.get("uncertainty", 0.0)
     out = {"model": model, "uncertainty": uncertainty, "fit": None, "data": None,
-           "source": ""}
+           "source": "", "notes": []}
     data = None
     if "file" in t:
         try:
@@ -659,11 +683,17 @@ def _cv(r: _Reader, t: dict) -> dict:
         if "file" in t and inline:
             r.fail(f"[cv].{inline[0]}", "give either file or openings and cvs, not both")
         if "file" in t:
+            x, cvs = data.unique()
+            if x.size and x[0] > 0.0 and np.all(cvs >= 0.0):
+                # a vendor table starts at its first printed angle (often 10°); a butterfly
+                # valve is shut at 0 %, so its closed point is Cv(0) = 0
+                out["notes"].append(f"[cv].file: {data.path} starts at {x[0]:.4g} %: the closed "
+                                    "point Cv(0) = 0 is added to the table")
+                x, cvs = np.concatenate(([0.0], x)), np.concatenate(([0.0], cvs))
             try:
-                table = data.table()
-            except CsvFormatError as exc:
-                r.fail("[cv].file", str(exc))
-            out["characteristic"] = TabulatedCv(table.openings, table.cvs, source=source)
+                out["characteristic"] = TabulatedCv(x, cvs, source=source)
+            except ValueError as exc:
+                r.fail("[cv].file", f"{data.path}: cannot be a Cv table: {exc}")
         else:
             for key in ("openings", "cvs"):
                 if key not in t:
@@ -708,6 +738,11 @@ def _meters(r: _Reader, t: dict) -> dict:
         r.fail("[pressure_meters].span_hi_pa",
                f"expected > span_lo_pa = {m['span_lo_pa']:g} Pa (got {m['span_hi_pa']:g})")
     span = m["span_hi_pa"] - m["span_lo_pa"]
+    if span < MIN_SPAN_PA:
+        r.fail("[pressure_meters].span_hi_pa",
+               f"expected a span span_hi_pa − span_lo_pa >= {MIN_SPAN_PA:g} Pa (got "
+               f"{span:g} Pa: a pressure in bar or kPa typed as Pa? {span:g} bar is "
+               f"{span * 1e5:g} Pa)")
     if "resolution_pa" in t and "resolution_bits" in t:
         r.fail("[pressure_meters].resolution_bits", "give resolution_pa or resolution_bits, "
                                                     "not both")
