@@ -136,7 +136,9 @@ _SECTIONS = {
         "b": _Key("number", "US Cv", 0.0, lo_open=True, doc="Eq. 2 span (b <= a)"),
         "x0": _Key("number", "%", 0.0, lo_open=True, doc="Eq. 2 inflection opening"),
         "p": _Key("number", "-", 0.0, lo_open=True, doc="Eq. 2 steepness"),
-        "file": _Key("path", doc="CSV of Cv points (logistic: fitted; table: interpolated)"),
+        "file": _Key("path", doc="CSV of Cv points (logistic: fitted; table: interpolated, "
+                                 "with the closed point Cv(0) = 0 added, and noted, when "
+                                 "the table starts above 0 %)"),
         "openings": _Key("array", "%", 0.0, 100.0, doc="inline table: openings"),
         "cvs": _Key("array", "US Cv", 0.0, doc="inline table: Cv at those openings"),
         "weighting": _Key("choice", choices=("absolute", "relative"), default="absolute",
@@ -173,7 +175,8 @@ _SECTIONS = {
         "span_lo_pa": _Key("number", "Pa", default=0.0, default_text="0",
                            doc="lower range value"),
         "span_hi_pa": _Key("number", "Pa", default=_PM.span_hi, default_text="500e3",
-                           doc="upper range value"),
+                           doc="upper range value (the span must be >= 10 kPa: a "
+                               "smaller one is a unit mistake)"),
         "accuracy": _Key("number", "fraction of span", 0.0, MAX_ACCURACY, lo_open=True,
                          default=_PM.accuracy, default_text=f"{_PM.accuracy}",
                          doc="accuracy class (a fraction: 0.0025 is ±0.25 %)",
