@@ -182,6 +182,9 @@ def test_readme_example_log_gives_the_flags_it_shows(capsys, tmp_path):
     assert "valid samples  14 (63.64 %)" in printed
     assert "malformed      2 samples (first at line 13, column p1_pa)" in printed
     assert "non_finite     1 samples (first at line 25, column p2_pa)" in printed
+    readme = (EXAMPLES.parents[1] / "README.md").read_text(encoding="utf-8")
+    for line in printed.splitlines()[2:]:  # after the valve and the timing lines
+        assert line in readme, line
 
 
 # --------------------------------------------------------------- friction and the design
