@@ -74,15 +74,21 @@ class _Parser(argparse.ArgumentParser):
 MAX_DURATION = 3600.0
 
 
-def _duration(text: str) -> float:
-    expected = f"must be a number of seconds in (0, {MAX_DURATION:g}] (got {text!r})"
+def _number(text: str, ok, expected: str) -> float:
+    """``text`` as a finite float for which ``ok(value)`` holds, else argparse's error
+    ``expected`` (with the text given)."""
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(expected) from None
-    if not (math.isfinite(value) and 0 < value <= MAX_DURATION):
-        raise argparse.ArgumentTypeError(expected)
+        value = math.nan
+    if not (math.isfinite(value) and ok(value)):
+        raise argparse.ArgumentTypeError(f"{expected} (got {text!r})")
     return value
+
+
+def _duration(text: str) -> float:
+    return _number(text, lambda v: 0 < v <= MAX_DURATION,
+                   f"must be a number of seconds in (0, {MAX_DURATION:g}]")
 
 
 def _seed(text: str) -> int:
@@ -183,25 +189,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _bandwidth(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number of Hz > 0 (got {text!r})") \
-            from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a number of Hz > 0 (got {text!r})")
-    return value
+    return _number(text, lambda v: v > 0, "must be a number of Hz > 0")
 
 
 def _frozen_time(text: str) -> float:
-    expected = f"must be 0 or a number of seconds > 0 (got {text!r})"
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(expected) from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(expected)
-    return value
+    return _number(text, lambda v: v >= 0, "must be 0 or a number of seconds > 0")
 
 
 def _frozen(text: str) -> int:
