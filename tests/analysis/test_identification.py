@@ -305,3 +305,13 @@ def test_identify_drive_rejects_a_short_record_and_wrong_types(drive_record, fit
     with pytest.raises(TypeError, match="friction"):
         identify_drive(drive_record, VALVE_DN100_FRICTION)   # the truth is no LuGre
     assert math.isfinite(identify_drive(drive_record, fit.lugre).damping)
+
+
+def test_the_fits_plot_themselves(fit):
+    from matplotlib.figure import Figure
+
+    assert isinstance(fit.plot(), Figure)
+    assert len(fit.plot(truth=VALVE_DN100_FRICTION).axes[0].lines) > len(fit.plot().axes[0].lines)
+    record = DriveTest(cycles=1).run(seed=2)
+    drive = identify_drive(record, fit.lugre)
+    assert isinstance(drive.plot(record), Figure)

@@ -115,6 +115,14 @@ class LuGreFit:
     dynamic_residual_rms: float
     torque_offset: float
 
+    def plot(self, truth=None):
+        """The identified Stribeck curve over the measured steady-state points, and
+        ``truth``'s curve if given (a friction model, e.g. a virtual rig's) → Figure
+        (:func:`valvelib.plots.friction.plot_stribeck_fit`)."""
+        from ..plots.friction import plot_stribeck_fit
+
+        return plot_stribeck_fit(self, truth=truth)
+
     def relative_error(self, truth) -> dict:
         """|identified − true|/true for each parameter (for a virtual rig whose truth is known).
 
@@ -538,6 +546,13 @@ class DriveFit:
     r_squared: float
     residual_rms: float
     n_samples: int
+
+    def plot(self, record):
+        """The drive test's ``record`` (encoder angle, torque command) with this fit's
+        model torque → Figure (:func:`valvelib.plots.friction.plot_drive_test`)."""
+        from ..plots.friction import plot_drive_test
+
+        return plot_drive_test(record, self)
 
 
 def identify_drive(record: DriveRecord, friction: LuGre, window: int = 11,
