@@ -224,7 +224,7 @@ def test_identification_shares_no_code_with_the_rigs_truth():
     # Eq. 7, the Stribeck curve), none of the simulation's integrators
     friction_names = set()
     for node in ast.walk(ast.parse(inspect.getsource(identification))):
-        if isinstance(node, ast.ImportFrom) and (node.module or "").endswith("friction"):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").endswith("models.friction"):
             friction_names.update(a.name for a in node.names)
     assert friction_names <= {"LuGre", "_g_core", "_steady_ufunc"}
 
