@@ -131,3 +131,7 @@ def test_the_true_curves_departure_is_configurable():
         true_characteristic(-0.1)
     with pytest.raises(ValueError, match="would not rise"):
         true_characteristic(5.0)
+    with pytest.raises(TypeError, match="departure_scale"):
+        true_characteristic(np.array([0.1, 0.2]))
+    assert true_characteristic(0.38) is true_characteristic() is true_characteristic(
+        departure_scale=0.38)                                               # one object

@@ -600,8 +600,12 @@ def _claim_row(claim: Claim, summary: dict) -> str:
                                                    for v in values):
         med = [_Num(v["p50"] * claim.scale) for v in values]
         shown = html.escape(claim.fmt.format(*med))
-        p95 = html.escape(claim.fmt.format(*(_Num(v["p95"] * claim.scale) for v in values)))
         tail = {v.get("tail", "upper") for v in values}
+        # the bad side: a quality's 5th percentile where the record holds it apart
+        worst = [v["p5"] if v.get("tail") == "lower" and "p5" in v else v["p95"]
+                 for v in values]
+        fmt = claim.fmt.replace("{:+", "{:") if tail == {"abs"} else claim.fmt  # magnitudes
+        p95 = html.escape(fmt.format(*(_Num(w * claim.scale) for w in worst)))
         if tail == {"abs"}:
             p95 = f"|&middot;| {p95}"
         elif tail == {"lower"}:
@@ -819,6 +823,14 @@ def valve_report_dir(out, valve) -> Path:
     return Path(out) / Path(valve).stem
 
 
+def _report_line(bar, head: str, outcome: str) -> None:
+    """End a notebook's line: after its head (no bar), or whole above the bar."""
+    if bar.disable:
+        print(outcome, flush=True)
+    else:
+        bar.write(f"{head} {outcome}", file=sys.stdout)
+
+
 def build_report(notebooks="notebooks", out="reports", kernel="valvelib", only=None,
                  valve=None, progress=None) -> int:
     """Execute the notebooks into ``out`` and write its index (``make report``).
@@ -891,17 +903,20 @@ def build_report(notebooks="notebooks", out="reports", kernel="valvelib", only=N
     with progress_bar(len(notebooks), "report", progress=progress, unit="notebook",
                       file=sys.stdout) as bar:
         for i, nb in enumerate(notebooks, 1):
-            bar.set_postfix_str(nb.name, refresh=True)
+            head = f"[{i}/{len(notebooks)}] {nb.name} ..."
+            if bar.disable:   # no bar: say which notebook runs before it runs
+                print(head, end=" ", flush=True)
+            else:
+                bar.set_postfix_str(nb.name, refresh=True)
             t0 = time.perf_counter()
             try:
                 pages.append(execute_notebook(nb, out_dir, kernel, parameters=parameters,
                                               workdir=workdir))
             except NotebookFailed as exc:
-                bar.write(f"[{i}/{len(notebooks)}] {nb.name} ... FAILED", file=sys.stdout)
+                _report_line(bar, head, "FAILED")
                 print(f"report: {exc}", file=sys.stderr)
                 return 1
-            bar.write(f"[{i}/{len(notebooks)}] {nb.name} ... ok "
-                      f"({time.perf_counter() - t0:.1f} s)", file=sys.stdout)
+            _report_line(bar, head, f"ok ({time.perf_counter() - t0:.1f} s)")
             bar.update(1)
     if only:
         pages = sorted(out_dir.glob("[0-9][0-9]-*.html"))

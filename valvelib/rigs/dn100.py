@@ -72,7 +72,6 @@ def departure_shape():
     return cubic_table(np.r_[0.0, x], np.r_[0.0, residual])
 
 
-@lru_cache(maxsize=8)
 def true_characteristic(departure_scale: float = DEPARTURE_SCALE) -> TabulatedCv:
     """The virtual DN100 valve's TRUE Cv curve [US Cv] (see the module docstring).
 
@@ -83,15 +82,31 @@ def true_characteristic(departure_scale: float = DEPARTURE_SCALE) -> TabulatedCv
         relative residual, >= 0 and below the size at which the curve stops rising
         (0 gives Eq. 2 itself; default :data:`DEPARTURE_SCALE`) [1].
 
+    Returns
+    -------
+    TabulatedCv
+        The curve; one object per value of ``departure_scale``, however it is passed.
+
     Raises
     ------
+    TypeError
+        If ``departure_scale`` is not one number.
     ValueError
         If ``departure_scale`` is negative or not finite, or the curve would not rise.
     """
-    from ..core.tables import table_values
     from ..core.validate import check_nonnegative
 
-    scale = float(check_nonnegative(departure_scale, "departure_scale", "1"))
+    if isinstance(departure_scale, bool) or np.ndim(departure_scale) != 0:
+        raise TypeError(f"departure_scale must be a number (got {departure_scale!r})")
+    return _true_characteristic(float(check_nonnegative(departure_scale, "departure_scale",
+                                                        "1")))
+
+
+@lru_cache(maxsize=8)
+def _true_characteristic(scale: float) -> TabulatedCv:
+    """:func:`true_characteristic` of a checked ``scale`` (one object per value)."""
+    from ..core.tables import table_values
+
     x = np.linspace(0.0, 100.0, 101)
     cv = PAPER_CV.cv(x) * (1.0 + scale * table_values(departure_shape(), x))
     if np.any(np.diff(cv) <= 0.0):

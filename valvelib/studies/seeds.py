@@ -151,9 +151,10 @@ class SeedStudy:
         """Whether the median and the p95 (:meth:`worst`) of ``metric`` are those of a
         reference run, each within ``k`` times that run's scatter.
 
-        The tolerance is fixed by the reference (``|p95 − p50|``, of the magnitudes for an
-        ``"abs"`` metric), so a wider scatter today does not loosen it, and it is
-        two-sided: a number that moved is caught whichever way it moved.
+        The tolerance is fixed by the reference, ``k·|p95 − p50|`` (``k·|p95 − |p50||`` for
+        an ``"abs"`` metric, whose p95 is of the magnitude), so a wider scatter today does
+        not loosen it, and it is two-sided: a number that moved is caught whichever way it
+        moved.
 
         Parameters
         ----------
@@ -326,4 +327,5 @@ def flow_study(scenario: str = "flow_steps", n_seeds: int = N_SEEDS, cv_test: st
         values["tracking_rms_pct_fs"][i] = res.control_metrics()["rms_error_pct_fs"]
     units = dict(zip(names, ("% of reading", "% of reading", "1", "% of full scale"),
                      strict=True))
-    return SeedStudy(f"{scenario}, {cv_test} Cv test", seeds, values, units)
+    return SeedStudy(f"{scenario}, {cv_test} Cv test", seeds, values, units,
+                     {"n_valid": "lower"})
