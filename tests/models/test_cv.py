@@ -159,3 +159,12 @@ def test_flow_error_bound_is_larger_at_small_dp():
     small = vl.flow_error_bound(100.0, 10e3, 2e3) / vl.flow_from_cv(100.0, 10e3)
     large = vl.flow_error_bound(100.0, 100e3, 2e3) / vl.flow_from_cv(100.0, 100e3)
     assert small == pytest.approx(0.1) and large == pytest.approx(0.01)
+
+
+def test_a_scaled_table_stays_a_table():
+    table = vl.TabulatedCv([0.0, 50.0, 100.0], [0.0, 100.0, 300.0], source="vendor")
+    twice = table.scaled(2.0)
+    assert isinstance(twice, vl.TabulatedCv) and twice.source == "vendor × 2"
+    assert np.allclose(twice.cv([25.0, 75.0]), 2.0 * table.cv([25.0, 75.0]))
+    with pytest.raises(ValueError, match="factor"):
+        table.scaled(0.0)

@@ -35,7 +35,6 @@ from scipy.interpolate import PchipInterpolator
 from ..core.validate import as_float_array
 from ..models.cv import (
     CvCharacteristic,
-    LogisticCv,
     TabulatedCv,
     as_characteristic,
     cv_from_measurement,
@@ -133,14 +132,6 @@ def _readings(characteristic, opening, p1, p2, flow, sg):
     return char, x, dp, q, cv, q_hat, measured
 
 
-def _scaled(char: CvCharacteristic, k: float) -> CvCharacteristic:
-    if isinstance(char, TabulatedCv):
-        return TabulatedCv(char.openings, char.cvs * k,
-                           source=f"{char.source} × {k:.6g} (in-situ scale)".strip())
-    if isinstance(char, LogisticCv):
-        return char.scaled(k)
-    return char.scaled(k)
-
 
 def calibrate_scale(characteristic, opening, p1, p2, flow, sg: float = 1.0) -> CvCalibration:
     """One Cv scale factor from flow-meter readings (least squares on the flow).
@@ -174,7 +165,7 @@ def calibrate_scale(characteristic, opening, p1, p2, flow, sg: float = 1.0) -> C
     """
     char, x, dp, q, cv, q_hat, measured = _readings(characteristic, opening, p1, p2, flow, sg)
     k = float(np.sum(q * q_hat) / np.sum(q_hat * q_hat))
-    return CvCalibration(characteristic=_scaled(char, k), method="scale", factor=k,
+    return CvCalibration(characteristic=char.scaled(k), method="scale", factor=k,
                          openings=x, corrections=np.full(x.size, k), opening=x, flow=q,
                          measured_cv=measured, predicted_before=q_hat,
                          predicted_after=k * q_hat)

@@ -64,7 +64,7 @@ from numba import njit
 
 from ..core.blocks import Block, Field
 from ..core.validate import check_finite, check_nonnegative
-from ..models.friction import LuGre, _bristle_core, _relax_fast, lugre_zdot
+from ..models.friction import LuGre, _bristle_core, _relax_fast, _relaxed, lugre_zdot
 from ..models.instruments import AngleSensor
 from .position import (
     COMMON_MEMORY,
@@ -178,7 +178,7 @@ def smc_update(y, r, rd, rdd, p, m):
             zss, em1 = _relax_fast(w, ts, c.sigma0, 1.0 / c.sigma0, c.fc, c.fs - c.fc,
                                    1.0 / c.vs)
             phi1 = -zss * em1 / w           # = lugre_step(0, ω̂, Ts)/ω̂
-            zfree = zh - (zss - zh) * em1   # = lugre_step(ẑ, ω̂, Ts)
+            zfree = _relaxed(zh, zss, em1)  # = lugre_step(ẑ, ω̂, Ts)
         else:
             phi1 = ts
             zfree = zh

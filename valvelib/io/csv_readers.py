@@ -21,6 +21,7 @@ dropped.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -128,13 +129,68 @@ def _fail(path, line, message):
     raise CsvFormatError(f"{path}:{line}: {message}")
 
 
-def _number(text, path, line, column):
+# -- the file layout shared by the CSV readers of this package (Cv data, torque logs) -----
+def _read_lines(path: Path, expected_header: str):
+    """``(comments, (line, header), [(line, row), ...])`` of a CSV file: ``#`` lines are
+    comments, blank lines are skipped, the first other line is the header."""
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise CsvFormatError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CsvFormatError(f"{path}: cannot be read ({exc})") from None
+    comments, rows, header = [], [], None
+    for number, raw in enumerate(text.splitlines(), 1):
+        stripped = raw.strip()
+        if not stripped:
+            continue
+        if stripped.startswith("#"):
+            comments.append(stripped[1:].strip())
+        elif header is None:
+            header = (number, raw)
+        else:
+            rows.append((number, raw))
+    if header is None:
+        raise CsvFormatError(f"{path}: no header line (expected {expected_header})")
+    return comments, header, rows
+
+
+def _header_names(raw: str, path, line, known, expected: str) -> list:
+    """The header's column names; an unknown or repeated name is an error."""
+    names = [h.strip() for h in raw.split(",")]
+    for name in names:
+        if name not in known:
+            _fail(path, line, f"unknown column {name!r} ({expected})")
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        _fail(path, line, f"column {dup[0]} appears twice in the header")
+    return names
+
+
+def _row_fields(raw: str, path, line, names, header_line) -> list:
+    """The fields of a data row; a row with another number of fields is an error."""
+    fields = raw.split(",")
+    if len(fields) != len(names):
+        _fail(path, line, f"{len(fields)} fields, but the header (line {header_line}) "
+                          f"has {len(names)}: {', '.join(names)}")
+    return fields
+
+
+def _field_number(text: str, path, line, column) -> float:
+    """A field as a finite number; an empty, non-numeric or infinite field is an error."""
     s = text.strip()
     if not s:
         _fail(path, line, f"column {column}: empty field (expected a number)")
     if not _NUMBER.fullmatch(s):
-        _fail(path, line, f"column {column}: {text.strip()!r} is not a number")
+        _fail(path, line, f"column {column}: {s!r} is not a number")
     value = float(s)
+    if not math.isfinite(value):
+        _fail(path, line, f"column {column}: {s!r} is not a finite number")
+    return value
+
+
+def _number(text, path, line, column):
+    value = _field_number(text, path, line, column)
     lo, hi, unit = _RANGES[column]
     if not (lo <= value <= hi):
         _fail(path, line, f"column {column}: {value:g} is outside the valid range "
@@ -143,16 +199,10 @@ def _number(text, path, line, column):
 
 
 def _columns(header, path, line):
-    names = [h.strip() for h in header.split(",")]
     known = set(OPENING_COLUMNS) | set(TABLE_COLUMNS) | set(TEST_COLUMNS)
-    for name in names:
-        if name not in known:
-            _fail(path, line, f"unknown column {name!r} (expected opening_pct or angle_deg, "
-                              "then cv or kv, or flow_m3_per_s, p1_pa, p2_pa "
-                              "[, temperature_c])")
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        _fail(path, line, f"column {dup[0]} appears twice in the header")
+    names = _header_names(header, path, line, known,
+                          "expected opening_pct or angle_deg, then cv or kv, or "
+                          "flow_m3_per_s, p1_pa, p2_pa [, temperature_c]")
     opening = [n for n in names if n in OPENING_COLUMNS]
     if len(opening) != 1:
         _fail(path, line, "the header needs exactly one of opening_pct [%] or angle_deg [°]")
@@ -207,27 +257,7 @@ def read_cv_csv(path, temperature_c: float = DEFAULT_TEST_TEMPERATURE_C) -> CvDa
     path = Path(path)
     if not (0.0 <= float(temperature_c) <= 100.0):
         raise ValueError(f"temperature_c must be within [0, 100] °C (got {temperature_c})")
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise CsvFormatError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CsvFormatError(f"{path}: cannot be read ({exc})") from None
-
-    comments, rows, header = [], [], None
-    for number, raw in enumerate(text.splitlines(), 1):
-        stripped = raw.strip()
-        if not stripped:
-            continue
-        if stripped.startswith("#"):
-            comments.append(stripped[1:].strip())
-            continue
-        if header is None:
-            header = (number, raw)
-            continue
-        rows.append((number, raw))
-    if header is None:
-        raise CsvFormatError(f"{path}: no header line (expected e.g. 'opening_pct,cv')")
+    comments, header, rows = _read_lines(path, "e.g. 'opening_pct,cv'")
     names, opening_col, value_col = _columns(header[1], path, header[0])
     if not rows:
         raise CsvFormatError(f"{path}: no data rows after the header (line {header[0]})")
@@ -235,10 +265,7 @@ def read_cv_csv(path, temperature_c: float = DEFAULT_TEST_TEMPERATURE_C) -> CvDa
     columns = {n: [] for n in names}
     lines = []
     for number, raw in rows:
-        fields = raw.split(",")
-        if len(fields) != len(names):
-            _fail(path, number, f"{len(fields)} fields, but the header (line {header[0]}) "
-                                f"has {len(names)}: {', '.join(names)}")
+        fields = _row_fields(raw, path, number, names, header[0])
         for name, value in zip(names, fields, strict=True):
             columns[name].append(_number(value, path, number, name))
         lines.append(number)

@@ -21,7 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .csv_readers import _NUMBER, CsvFormatError, _fail
+from .csv_readers import (
+    CsvFormatError,
+    _fail,
+    _field_number,
+    _header_names,
+    _read_lines,
+    _row_fields,
+)
 
 __all__ = ["TorqueLog", "read_torque_log", "TORQUE_LOG_COLUMNS"]
 
@@ -29,6 +36,7 @@ __all__ = ["TorqueLog", "read_torque_log", "TORQUE_LOG_COLUMNS"]
 TORQUE_LOG_COLUMNS = ("time_s", "angle_rad", "torque_nm")
 _ANGLES = ("angle_rad", "angle_deg")
 _KNOWN = ("time_s", *_ANGLES, "torque_nm")
+_EXPECTED = "a torque log has time_s [s], angle_rad [rad] or angle_deg [°], and torque_nm [N·m]"
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,14 +76,7 @@ class TorqueLog:
 
 
 def _header(raw, path, line):
-    names = [h.strip() for h in raw.split(",")]
-    for name in names:
-        if name not in _KNOWN:
-            _fail(path, line, f"unknown column {name!r} (a torque log has time_s [s], "
-                              "angle_rad [rad] or angle_deg [°], and torque_nm [N·m])")
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        _fail(path, line, f"column {dup[0]} appears twice in the header")
+    names = _header_names(raw, path, line, _KNOWN, _EXPECTED)
     angles = [n for n in names if n in _ANGLES]
     if len(angles) > 1:
         _fail(path, line, "give one of angle_rad [rad] or angle_deg [°], not both")
@@ -83,21 +84,8 @@ def _header(raw, path, line):
         if need == "angle_rad" and angles:
             continue
         if need not in names:
-            _fail(path, line, f"missing column {need} (a torque log has time_s [s], "
-                              "angle_rad [rad] or angle_deg [°], and torque_nm [N·m])")
+            _fail(path, line, f"missing column {need} ({_EXPECTED})")
     return names
-
-
-def _value(text, path, line, column):
-    s = text.strip()
-    if not s:
-        _fail(path, line, f"column {column}: empty field (expected a number)")
-    if not _NUMBER.fullmatch(s):
-        _fail(path, line, f"column {column}: {s!r} is not a number")
-    value = float(s)
-    if not math.isfinite(value):
-        _fail(path, line, f"column {column}: {s!r} is not a finite number")
-    return value
 
 
 def read_torque_log(path) -> TorqueLog:
@@ -131,33 +119,15 @@ def read_torque_log(path) -> TorqueLog:
     ([0.0, 0.001], [0.785398, 0.785398], [0.1, 0.3], 'rig 2, run 7')
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise CsvFormatError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CsvFormatError(f"{path}: cannot be read ({exc})") from None
-
-    comments, names, header_line = [], None, 0
-    columns, lines = None, []
+    comments, (header_line, raw_header), rows = _read_lines(
+        path, "'time_s,angle_rad,torque_nm'")
+    names = _header(raw_header, path, header_line)
+    columns, lines = [[] for _ in names], []
     last_time, last_line = -math.inf, 0
-    for number, raw in enumerate(text.splitlines(), 1):
-        stripped = raw.strip()
-        if not stripped:
-            continue
-        if stripped.startswith("#"):
-            comments.append(stripped[1:].strip())
-            continue
-        if names is None:
-            names, header_line = _header(raw, path, number), number
-            columns = [[] for _ in names]
-            continue
-        fields = raw.split(",")
-        if len(fields) != len(names):
-            _fail(path, number, f"{len(fields)} fields, but the header (line {header_line}) "
-                                f"has {len(names)}: {', '.join(names)}")
+    for number, raw in rows:
+        fields = _row_fields(raw, path, number, names, header_line)
         for i, (name, text_value) in enumerate(zip(names, fields, strict=True)):
-            value = _value(text_value, path, number, name)
+            value = _field_number(text_value, path, number, name)
             if name == "time_s":
                 if value <= last_time:
                     _fail(path, number, f"column time_s: {value:g} s does not follow the "
@@ -166,8 +136,6 @@ def read_torque_log(path) -> TorqueLog:
                 last_time, last_line = value, number
             columns[i].append(value)
         lines.append(number)
-    if names is None:
-        raise CsvFormatError(f"{path}: no header line (expected 'time_s,angle_rad,torque_nm')")
     if not lines:
         raise CsvFormatError(f"{path}: no data rows after the header (line {header_line})")
     data = {n: np.asarray(c, dtype=float) for n, c in zip(names, columns, strict=True)}

@@ -792,6 +792,12 @@ class TabulatedCv(CvCharacteristic):
         """The interpolation's own nodes and slopes (the engines use the same cubic)."""
         return self._table.copy()
 
+    def scaled(self, factor: float) -> "TabulatedCv":
+        """The same table with every Cv multiplied by ``factor`` [-] (still a table)."""
+        factor = float(check_positive(factor, "factor"))
+        return TabulatedCv(self.openings, self.cvs * factor,
+                           source=f"{self.source} × {factor:.6g}".strip())
+
     def as_dict(self) -> dict:
         """``{"model": "table", "openings", "cvs", "source"}`` [%, US Cv]."""
         return {"model": "table", "openings": self.openings.tolist(),

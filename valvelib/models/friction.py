@@ -155,6 +155,13 @@ def _steady_core(v, sigma0, sigma2, fc, fs, vs):
 
 
 @njit(cache=True, inline="always")
+def _relaxed(z, zss, em1):
+    """z(h) = z_ss + (z − z_ss)·exp(−a·h) of Eq. 6 at constant v, from ``em1`` =
+    expm1(−a·h) (:func:`_relax_core`): the one place the exact step is written."""
+    return z - (zss - z) * em1
+
+
+@njit(cache=True, inline="always")
 def _step_core(z, v, h, sigma0, fc, fs, vs):
     """Exact solution of Eq. 6 after ``h`` at constant ``v`` [displacement].
 
@@ -165,7 +172,7 @@ def _step_core(z, v, h, sigma0, fc, fs, vs):
     if v == 0.0:
         return z
     zss, em1 = _relax_core(v, h, sigma0, fc, fs, vs)
-    return z - (zss - z) * em1
+    return _relaxed(z, zss, em1)
 
 
 @njit(cache=True, inline="always")
@@ -190,6 +197,19 @@ def _relax_fast(v, h, sigma0, inv_sigma0, fc, dfs, inv_vs):
     g = den * inv_sigma0
     zss = g if v > 0.0 else -g
     return zss, _expm1_neg(abs(v) * sigma0 * h / den)
+
+
+@njit(cache=True, inline="always")
+def _advance_core(z, omega, h, inv_h, sigma0, inv_sigma0, sigma1, fc, dfs, inv_vs):
+    """(z⁺, σ0·z⁺ + σ1·(z⁺ − z)/h): the exact step of Eq. 6 over h at velocity ω and the
+    step's mean bristle force, for the levels Fc and Fs = Fc + dfs (the ``advance``
+    kernels of every LuGre-bristle friction model)."""
+    if omega == 0.0:
+        z_new = z
+    else:
+        zss, em1 = _relax_fast(omega, h, sigma0, inv_sigma0, fc, dfs, inv_vs)
+        z_new = _relaxed(z, zss, em1)
+    return z_new, _bristle_core(z_new, (z_new - z) * inv_h, sigma0, sigma1)
 
 
 @njit(cache=True, inline="always")
@@ -394,14 +414,9 @@ def lugre_advance(s, p, theta, omega, dp, h, inv_h):
         Mean friction torque over the step minus σ2·ω [N·m].
     """
     q = p[0]
-    z = s[0]
-    if omega == 0.0:
-        z_new = z
-    else:
-        zss, em1 = _relax_fast(omega, h, q.sigma0, q.inv_sigma0, q.fc, q.dfs, q.inv_vs)
-        z_new = z - (zss - z) * em1
-    s[0] = z_new
-    return _bristle_core(z_new, (z_new - z) * inv_h, q.sigma0, q.sigma1)
+    s[0], force = _advance_core(s[0], omega, h, inv_h, q.sigma0, q.inv_sigma0, q.sigma1,
+                                q.fc, q.dfs, q.inv_vs)
+    return force
 
 
 @njit(cache=True, inline="always")
@@ -869,15 +884,12 @@ def valve_shaft_advance(s, p, theta, omega, dp, h, inv_h):
     """:attr:`FrictionModel.advance` of :class:`ValveShaftFriction` (exact step of Eq. 6
     with the levels of the angle, the direction and the load)."""
     q = p[0]
-    z = s[0]
-    if omega == 0.0:
-        z_new = z
-    else:
-        fc, fs = _shaft_levels(q, theta, 1.0 if omega > 0.0 else -1.0, dp)
-        zss, em1 = _relax_fast(omega, h, q.sigma0, q.inv_sigma0, fc, fs - fc, q.inv_vs)
-        z_new = z - (zss - z) * em1
-    s[0] = z_new
-    return _bristle_core(z_new, (z_new - z) * inv_h, q.sigma0, q.sigma1)
+    # the levels matter only in motion (at rest z holds): no exp on the resting substeps
+    fc, fs = (_shaft_levels(q, theta, 1.0 if omega > 0.0 else -1.0, dp) if omega != 0.0
+              else (q.fc, q.fs))
+    s[0], force = _advance_core(s[0], omega, h, inv_h, q.sigma0, q.inv_sigma0, q.sigma1,
+                                fc, fs - fc, q.inv_vs)
+    return force
 
 
 @njit(cache=True, inline="always")

@@ -191,6 +191,21 @@ def plot_torque_experiment(exp: TorqueExperiment) -> Figure:
     return fig
 
 
+def _stribeck_panel(ax, fit, points_label: str) -> np.ndarray:
+    """The fit's steady-state points (±2 s.e.) and its identified Stribeck curve on ``ax``
+    (symlog velocity axis); returns the velocities drawn [rad/s]."""
+    pts = fit.points
+    vmax = np.abs(pts.velocity).max() * 1.1
+    v = np.concatenate((-np.geomspace(vmax, 1e-5, 300), np.geomspace(1e-5, vmax, 300)))
+    ax.errorbar(pts.velocity, pts.torque, yerr=2 * pts.stderr, fmt="o", ms=4,
+                label=points_label)
+    ax.plot(v, fit.lugre.steady_state_force(v), lw=1.6,
+            label=f"identified, R² = {fit.r_squared:.5f}")
+    ax.set_xscale("symlog", linthresh=1e-3)
+    ax.set_xlabel("shaft velocity ω [rad/s]")
+    return v
+
+
 def plot_stribeck_fit(fit: LuGreFit, truth: LuGre | None = None) -> Figure:
     """Identified Stribeck curve over the measured steady-state points (the friction figure).
 
@@ -203,17 +218,9 @@ def plot_stribeck_fit(fit: LuGreFit, truth: LuGre | None = None) -> Figure:
     """
     fig = Figure(figsize=(7.0, 4.5))
     ax = fig.subplots()
-    pts = fit.points
-    vmax = np.abs(pts.velocity).max() * 1.1
-    v = np.concatenate((-np.geomspace(vmax, 1e-5, 300), np.geomspace(1e-5, vmax, 300)))
-    ax.errorbar(pts.velocity, pts.torque, yerr=2 * pts.stderr, fmt="o", ms=4,
-                label="measured steady state (±2 s.e.)")
-    ax.plot(v, fit.lugre.steady_state_force(v), lw=1.6,
-            label=f"identified, R² = {fit.r_squared:.5f}")
+    v = _stribeck_panel(ax, fit, "measured steady state (±2 s.e.)")
     if truth is not None:
         ax.plot(v, truth.steady_state_force(v), "k--", lw=0.9, label="rig truth")
-    ax.set_xscale("symlog", linthresh=1e-3)
-    ax.set_xlabel("shaft velocity ω [rad/s]")
     ax.set_ylabel("steady-state friction torque [N·m]")
     ax.set_title("Stribeck curve of the DN100 valve shaft")
     ax.grid(True, which="both", alpha=0.3)
@@ -321,16 +328,7 @@ def plot_friction_log(result) -> Figure:
     ax_t.set_ylabel("measured τ [N·m]")
     ax_t.set_xlabel("time [s]")
     ax_t.legend(fontsize=7, ncol=3, loc="lower left")
-    fit = result.fit
-    pts = fit.points
-    vmax = np.abs(pts.velocity).max() * 1.1
-    v = np.concatenate((-np.geomspace(vmax, 1e-5, 300), np.geomspace(1e-5, vmax, 300)))
-    ax_s.errorbar(pts.velocity, pts.torque, yerr=2 * pts.stderr, fmt="o", ms=4,
-                  label="velocity levels (±2 s.e.)")
-    ax_s.plot(v, fit.lugre.steady_state_force(v), lw=1.6,
-              label=f"identified, R² = {fit.r_squared:.5f}")
-    ax_s.set_xscale("symlog", linthresh=1e-3)
-    ax_s.set_xlabel("shaft velocity ω [rad/s]")
+    _stribeck_panel(ax_s, result.fit, "velocity levels (±2 s.e.)")
     ax_s.set_ylabel("steady-state torque [N·m]")
     ax_s.legend(fontsize=8)
     for ax in (ax_v, ax_t, ax_s):
