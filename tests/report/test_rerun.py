@@ -651,6 +651,23 @@ def test_union_blueprint_covers_the_entities_of_every_run(tmp_path, monkeypatch)
     assert flag_view is not None and has_log
 
 
+@pytest.mark.parametrize("signals, tab", [
+    (("flow/measured", "position/theta"), "Flow"),
+    (("position/theta",), "Position"),
+], ids=["flow-run", "position-run"])
+def test_union_blueprint_of_one_run_opens_on_its_subject(tmp_path, monkeypatch, signals, tab):
+    run = RunResult(time=np.arange(3.0))
+    for name in signals:
+        run.add_signal(name, np.zeros(3), "m³/s" if name.startswith("flow/") else "rad")
+    specs = []
+    build = rec_blueprint.blueprint_from_spec
+    monkeypatch.setattr(rec_viewer, "blueprint_from_spec", lambda spec: specs.append(spec)
+                        or build(spec))
+    rec_viewer.union_blueprint([vl.record_run(run, tmp_path / "r.rrd")], tmp_path, "valvelib")
+    tabs, *_, active = specs[0]
+    assert tabs[active][0] == tab
+
+
 @pytest.mark.parametrize("host, url", [
     ("0.0.0.0", URL),
     ("10.1.2.3", "http://10.1.2.3:9090/?url=rerun%2Bhttp%3A%2F%2F10.1.2.3%3A9876%2Fproxy"),

@@ -118,11 +118,13 @@ def union_blueprint(files: list[Path], out_dir: Path, application_id: str) -> Pa
     """One .rbl blueprint covering every entity of ``files`` (the viewer keeps one per app)."""
     paths, units, flags = [], {}, []
     entity_of: dict[str, list[str]] = {}
+    flow_runs = 0
     for f in files:
         try:
             found = manifests(f)
         except Exception:  # noqa: BLE001 - an odd file must not stop the viewer
             continue
+        flow_runs += any(m.startswith("flow/") for _, members, _ in found for m in members)
         for entity, members, member_units in found:
             for m, u in zip(members, member_units, strict=False):
                 if m.startswith("faults/"):
@@ -136,9 +138,11 @@ def union_blueprint(files: list[Path], out_dir: Path, application_id: str) -> Pa
     if not paths and not flags:
         return None
     plots = plots_for(paths, units)
-    # Opens on the Position tab: every run, position or flow loop, has its plots.
+    # Flow runs alone open on the Flow tab (as each file's own layout does); position runs,
+    # or a mix, on Position: every run, position or flow loop, has its plots.
+    active = "Flow" if flow_runs == len(files) else "Position"
     bp = blueprint_from_spec(blueprint_spec(plots, entity_of, sorted(set(flags)), units=units,
-                                              has_log=True, active="Position"))
+                                              has_log=True, active=active))
     out = out_dir / "valvelib-runs.rbl"
     bp.save(application_id, out)
     return out
