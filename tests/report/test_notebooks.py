@@ -1,5 +1,6 @@
 """Tests of valvelib.report.notebooks: the `make report` runner, its pages and its index."""
 
+import html
 import json
 import re
 import struct
@@ -108,6 +109,24 @@ def test_page_shows_report_paths_relative_to_the_report(tiny):
 def test_runner_lists_the_notebook_of_each_figure(tiny):
     manifest = json.loads((tiny[1] / "figures" / "manifest.json").read_text())
     assert manifest == {"fig99-line": {"notebook": "99-tiny", "caption": "A wide line [m]"}}
+
+
+def test_page_shows_each_saved_figure_with_its_caption_under_it(tiny):
+    text, folder = tiny
+    assert 'alt="A wide line [m]"' in text and "<figcaption>A wide line [m]</figcaption>" in text
+    assert "No description has been provided" not in text
+    assert report.figures_missing_from_page(text, folder / "figures", "99-tiny") == []
+
+
+def test_a_saved_figure_missing_from_its_page_is_named(tmp_path):
+    (tmp_path / "manifest.json").write_text(json.dumps({
+        "fig1": {"notebook": "99-x", "caption": "Shown [m]"},
+        "fig2": {"notebook": "99-x", "caption": "The paper's curve"},
+        "fig3": {"notebook": "98-other", "caption": "Elsewhere"}}))
+    page = '<img src="data:image/png;base64,AA" alt="Shown [m]">'
+    assert report.figures_missing_from_page(page, tmp_path, "99-x") == ["fig2"]
+    page += '<img alt="The paper&#x27;s curve" src="x.png">'
+    assert report.figures_missing_from_page(page, tmp_path, "99-x") == []
 
 
 def test_notebook_title_ignores_emphasis():
@@ -229,6 +248,23 @@ def test_index_says_a_value_lies_in_the_papers_range(tmp_path):
     (tmp_path / "summary.json").write_text(json.dumps({"cv_fit": {"water_temperature_c": 20}}))
     assert "<td>20 °C</td><td>&mdash;</td><td>within the range</td>" in \
         report.write_index(tmp_path, []).read_text()
+
+
+def test_index_lists_results_before_the_set_up_and_unit_conversions(tmp_path):
+    summary = {"cv_fit": {"water_temperature_c": 20, "over_seeds": {"paper_test": {
+        "a": _stat(770.1, 775.0)}}}}
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    text = report.write_index(tmp_path, []).read_text()
+    setup = text.index("<h2>The test's set-up and unit conversions</h2>")
+    assert text.index("<td>770.10</td>") < setup < text.index("<td>20 °C</td>")
+    assert text.index("3.785 l/min") > setup
+
+
+def test_index_says_a_truth_shared_by_rows_once(tmp_path):
+    text = report.write_index(tmp_path, []).read_text()
+    shared = next(c.truth for c, d in zip(report.CLAIMS, report.CLAIMS[1:], strict=False)
+                  if c.truth and c.truth == d.truth)
+    assert text.count(html.escape(shared)) == 1 and "<td>as above</td>" in text
 
 
 def test_index_shows_angle_errors_in_mrad(tmp_path):

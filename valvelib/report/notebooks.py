@@ -39,7 +39,7 @@ import shutil
 import struct
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -47,8 +47,8 @@ import numpy as np
 from .outputs import MANIFEST, read_manifest
 
 __all__ = ["Claim", "CLAIMS", "NotebookFailed", "check_kernel", "execute_notebook",
-           "notebook_title", "mathjax_source", "install_mathjax", "write_index",
-           "build_report", "MATHJAX_URL"]
+           "figures_missing_from_page", "notebook_title", "mathjax_source", "install_mathjax",
+           "write_index", "build_report", "MATHJAX_URL"]
 
 #: Where pages load MathJax from, relative to the reports folder.
 MATHJAX_URL = "_static/mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"
@@ -249,6 +249,13 @@ CLAIMS: list[Claim] = [
 ]
 
 
+#: Rows of CLAIMS that state the test's set-up or a unit conversion, not a result: the
+#: index lists them in a second table, after the results.
+SETUP_KEYS = frozenset({"cv_fit.valve_diameter_mm", "cv_fit.opening_step_pct", "cv_fit.n_points",
+                        "cv_fit.gpm_in_l_per_min", "cv_fit.psi_in_kgf_per_cm2",
+                        "cv_fit.water_temperature_c"})
+
+
 #: The rows of a valve's design report (``make report VALVE=...``; the sections that
 #: notebook 07 writes). No paper values: the valve is the user's.
 DESIGN_CLAIMS: list[Claim] = [
@@ -339,8 +346,22 @@ MathJax.Hub.Config({
 border-bottom:1px solid #ddd}
 .vl-nav a{text-decoration:none}
 .vl-failed{background:#fde8e8;border-left:4px solid #c00;padding:8px 12px}
+.vl-figure{margin:0}.vl-figure figcaption{font-family:sans-serif;font-size:14px;margin:4px 0}
 </style>
 {%- endblock html_head_css -%}
+{% block data_png scoped %}
+{%- set caption = output | get_metadata('alt', 'image/png') -%}
+{%- if caption %}
+<div class="jp-RenderedImage jp-OutputArea-output {{ extra_class }}">
+<figure class="vl-figure">
+<img src="data:image/png;base64,{{ output.data['image/png'] | escape_html }}"
+alt="{{ caption | escape_html }}">
+<figcaption>{{ caption | escape_html }}</figcaption></figure>
+</div>
+{%- else %}
+{{ super() }}
+{%- endif %}
+{%- endblock data_png %}
 {%- block body_header -%}
 {{ super() }}
 <nav class="vl-nav"><a href="index.html">&larr; valvelib report (index)</a></nav>
@@ -569,10 +590,41 @@ def execute_notebook(path, out_dir, kernel: str = "valvelib", timeout: int = 900
         else:
             where = "a cell"
         message = f"{path.name}: {where} raised {error} (partial page: {html_path})"
-    html_path.write_text(_export_html(nb, title), encoding="utf-8")
+    page = _export_html(nb, title)
+    html_path.write_text(page, encoding="utf-8")
     if message is not None:
         raise NotebookFailed(message, page=html_path)
+    missing = figures_missing_from_page(page, out_dir / "figures", path.stem)
+    if missing:
+        raise NotebookFailed(f"{path.name}: saved figures not shown on its page with their "
+                             f"captions: {', '.join(missing)} ({html_path})", page=html_path)
     return html_path
+
+
+_IMG_ALT = re.compile(r"<img\b[^>]*?\salt=\"([^\"]*)\"", re.IGNORECASE)
+
+
+def figures_missing_from_page(page: str, figures, notebook: str) -> list:
+    """The figures ``notebook`` saved that its page does not show with their caption.
+
+    Parameters
+    ----------
+    page : str
+        The notebook's HTML page.
+    figures : path-like
+        The report's figures folder (its manifest names each figure's notebook and caption).
+    notebook : str
+        The notebook's file stem.
+
+    Returns
+    -------
+    list of str
+        Names of the figures whose caption is the alternative text of no image on the page.
+    """
+    shown = {" ".join(html.unescape(alt).split()) for alt in _IMG_ALT.findall(page)}
+    return sorted(name for name, entry in read_manifest(figures).items()
+                  if isinstance(entry, dict) and entry.get("notebook") == notebook
+                  and (entry.get("caption") or name) not in shown)
 
 
 # ------------------------------------------------------------------------------ index
@@ -609,6 +661,17 @@ def _is_stat(v) -> bool:
 
 def _number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _claim_rows(claims, summary: dict) -> str:
+    """The rows of ``claims``, a truth the row above states already said once ("as above")."""
+    rows, previous = [], ""
+    for claim in claims:
+        shown = replace(claim, truth="as above") if claim.truth and claim.truth == previous \
+            else claim
+        previous = claim.truth
+        rows.append(_claim_row(shown, summary))
+    return "".join(rows)
 
 
 def _claim_row(claim: Claim, summary: dict) -> str:
@@ -735,7 +798,7 @@ def _run_list(out_dir: Path) -> str:
 def _design_index(summary: dict, valve) -> tuple[str, str]:
     """(title, body) of a valve's design report index."""
     name = str(_lookup(summary, "valve.name") or Path(valve).stem)
-    rows = "".join(_claim_row(c, summary) for c in DESIGN_CLAIMS)
+    rows = _claim_rows(DESIGN_CLAIMS, summary)
     notes = _lookup(summary, "valve.fallbacks") or []
     fall = "".join(f"<li>{html.escape(str(n))}</li>" for n in notes) or "<li>none</li>"
     body = f"""<h1>valvelib design report: {html.escape(name)}</h1>
@@ -774,7 +837,8 @@ def write_index(out_dir, pages: list[Path], valve=None) -> Path:
     out_dir = Path(out_dir)
     summary_path = out_dir / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-    rows = "".join(_claim_row(c, summary) for c in CLAIMS)
+    rows = _claim_rows([c for c in CLAIMS if c.key not in SETUP_KEYS], summary)
+    setup_rows = _claim_rows([c for c in CLAIMS if c.key in SETUP_KEYS], summary)
     links = "\n".join(f'<li><a href="{html.escape(p.name)}">{html.escape(_page_title(p))}</a>'
                       "</li>" for p in pages)
     sections = ", ".join(sorted(summary)) or "none"
@@ -799,7 +863,11 @@ in % of it). The truth column says where the virtual rig's truth and the fitted 
 model differ.</p>
 <table><tr><th>where</th><th>quantity</th><th>paper</th><th>reproduced (median)</th>
 <th>p95</th><th>deviation</th><th>truth vs model</th><th>note</th></tr>
-{rows}</table>"""
+{rows}</table>
+<h2>The test's set-up and unit conversions</h2>
+<table><tr><th>where</th><th>quantity</th><th>paper</th><th>here</th>
+<th>p95</th><th>deviation</th><th>truth vs model</th><th>note</th></tr>
+{setup_rows}</table>"""
     if valve is not None:
         title, body = _design_index(summary, valve)
         body = body.replace("{links}", links)

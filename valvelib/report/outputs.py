@@ -237,24 +237,24 @@ def save_figure(fig, name: str, dpi: int = 120, caption: str | None = None) -> R
     # Fixed metadata so two runs write byte-identical files.
     fig.savefig(path, dpi=dpi, bbox_inches="tight", metadata={"Software": None})
     manifest = read_manifest(folder)
-    manifest[name] = {
-        "notebook": os.environ.get(_ENV_NOTEBOOK, ""),
-        "caption": " ".join((figure_caption(fig) if caption is None else caption).split()),
-    }
+    text = " ".join((figure_caption(fig) if caption is None else caption).split())
+    manifest[name] = {"notebook": os.environ.get(_ENV_NOTEBOOK, ""), "caption": text}
     _write_manifest(folder, manifest)
-    _show_in_notebook(fig)
+    _show_in_notebook(path, text or name)
     return path
 
 
-def _show_in_notebook(fig) -> None:
-    """Show ``fig`` in the cell that saved it, when that runs in a Jupyter kernel (a saved
-    figure is on its notebook's page wherever in the cell it was saved)."""
+def _show_in_notebook(png: Path, caption: str) -> None:
+    """Show the saved figure ``png`` in the cell that saved it, when that runs in a Jupyter
+    kernel (a saved figure is on its notebook's page wherever in the cell it was saved,
+    a pyplot figure or not), with ``caption`` as the image's alternative text (the
+    report's page prints it under the image)."""
     ipython = sys.modules.get("IPython")
     shell = ipython.get_ipython() if ipython is not None else None
     if shell is not None and getattr(shell, "kernel", None) is not None:
-        from IPython.display import display
+        from IPython.display import Image, display
 
-        display(fig)
+        display(Image(filename=str(png)), metadata={"image/png": {"alt": caption}})
 
 
 def _to_jsonable(obj):
