@@ -100,10 +100,11 @@ class CvFit:
         out = jacobian_uncertainty(self.model.parameter_jacobian(x), self.covariance)
         return as_output(out if np.ndim(opening) else out[0])
 
-    def plot(self, paper=None):
-        """Measured points, the fitted curve and (default) the paper's Eq. 2 → Figure."""
-        return figure("plot_cv_fit", self.opening, self.cv, self,
-                      **({} if paper is None else {"paper": paper}))
+    def plot(self, paper=None, label: str = "measured"):
+        """The fitted points (``label`` says what they are), the fitted curve and its
+        residuals → Figure; the paper's Eq. 2 too only when asked (``paper=PAPER_CV``)."""
+        return figure("plot_cv_fit", self.opening, self.cv, self, paper=paper, label=label,
+                      title=f"{type(self.model).__name__} fitted to the {label} Cv points")
 
 
 def jacobian_uncertainty(jac, covariance) -> np.ndarray:

@@ -46,7 +46,9 @@ def plot_cv_points(opening, cv) -> Figure:
     return fig
 
 
-def plot_cv_fit(opening, cv, fit: CvFit, paper: LogisticCv = PAPER_CV) -> Figure:
+def plot_cv_fit(opening, cv, fit: CvFit, paper: LogisticCv | None = PAPER_CV, *,
+                label: str = "measured (virtual bench)",
+                title: str = "Fig. 3: estimated flow coefficient") -> Figure:
     """Fitted Eq. (2) against the measured points, with residuals: the paper's Fig. 3.
 
     Parameters
@@ -54,20 +56,28 @@ def plot_cv_fit(opening, cv, fit: CvFit, paper: LogisticCv = PAPER_CV) -> Figure
     opening, cv : array_like
         Measured points [%], [US Cv].
     fit : CvFit
-        Result of :meth:`LogisticCv.fit`.
-    paper : LogisticCv
-        The paper's published curve, drawn for comparison.
+        Result of :meth:`LogisticCv.fit` (or of another fitted Cv model).
+    paper : LogisticCv or None
+        The paper's published curve, drawn for comparison; None draws no other curve.
+    label : str
+        What the points are (their source), in the legend.
+    title : str
+        The figure's title.
     """
+    from ..models.logistic import LogisticCv
+
     opening = np.asarray(opening, dtype=float)
     x = np.linspace(0.0, 100.0, 401)
     fig = Figure(figsize=(6.5, 5.5))
     ax, axr = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
-    ax.plot(opening, cv, "o", color="tab:blue", label="measured (virtual bench)")
+    ax.plot(opening, cv, "o", color="tab:blue", label=label)
+    model = "Eq. (2)" if isinstance(fit.model, LogisticCv) else type(fit.model).__name__
     ax.plot(x, fit.model.cv(x), "-", color="tab:red",
-            label=f"fit, Eq. (2), R² = {fit.r_squared:.5f}")
-    ax.plot(x, paper.cv(x), "--", color="0.4", label="paper's Eq. (2), R² = 0.99953")
+            label=f"fit, {model}, R² = {fit.r_squared:.5f}")
+    if paper is not None:
+        ax.plot(x, paper.cv(x), "--", color="0.4", label="paper's Eq. (2), R² = 0.99953")
     ax.set_ylabel("Cv [US gal/min/psi$^{1/2}$]")
-    ax.set_title("Fig. 3: estimated flow coefficient")
+    ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left")
     axr.axhline(0.0, color="0.5", lw=0.8)
@@ -229,6 +239,13 @@ def plot_logistic_comparison(comparison) -> Figure:
     if c.table is not None:
         ax.plot(x, c.table.cv(x), "-", color="tab:blue", alpha=0.5,
                 label="table, monotone cubic (PCHIP)")
+    elif len(c.opening) >= 2:  # a table that does not span 0-100 %: PCHIP over its own span
+        from scipy.interpolate import PchipInterpolator
+
+        order = np.argsort(c.opening)
+        xt = np.linspace(c.opening[order[0]], c.opening[order[-1]], 401)
+        ax.plot(xt, PchipInterpolator(c.opening[order], c.cv[order])(xt), "-",
+                color="tab:blue", alpha=0.5, label="table, monotone cubic (PCHIP)")
     ax.plot(x, c.model.cv(x), "-", color="tab:red",
             label=f"Eq. (2) fit, R² = {c.r_squared:.5f}")
     ax.set_ylabel("Cv [US gal/min/psi$^{1/2}$]")
@@ -240,7 +257,15 @@ def plot_logistic_comparison(comparison) -> Figure:
     ok = np.isfinite(r)
     axr.plot(c.opening[ok], r[ok], "s", color="tab:red")
     worst, _ = c.max_residual_pct()
-    axr.set_ylim(-min(max(1.1 * worst, 1.0), 100.0), min(max(1.1 * worst, 1.0), 100.0))
+    limit = min(max(1.1 * worst, 1.0), 100.0)
+    axr.set_ylim(-limit, limit)
+    # A residual beyond the axis: a triangle at its edge, with its value.
+    for xo, ro in zip(c.opening[ok], r[ok], strict=True):
+        if abs(ro) > limit:
+            edge = np.copysign(0.9 * limit, ro)
+            axr.plot(xo, edge, "v" if ro < 0 else "^", color="tab:red", ms=8, clip_on=False)
+            axr.annotate(f"{ro:+.0f} %", (xo, edge), xytext=(6, 0), textcoords="offset points",
+                         va="center", fontsize=8, color="tab:red")
     axr.set_xlabel("valve opening x [%]")
     axr.set_ylabel("residual [% of reading]")
     axr.grid(True, alpha=0.3)
