@@ -17,6 +17,7 @@ import pytest
 
 import valvelib.analysis.identification as identification
 from valvelib.analysis.identification import (
+    LAG_STARTS,
     DriveFit,
     LuGreFit,
     StribeckPoints,
@@ -29,7 +30,9 @@ from valvelib.models.actuator import ValveActuator
 from valvelib.models.friction import DN100_LUGRE, VALVE_DN100_FRICTION, LuGre
 from valvelib.models.instruments import RIG_PHASES, DriveRecord
 from valvelib.rigs.drive_test import DriveTest
+from valvelib.rigs.population import population
 from valvelib.rigs.torque_rig import FrictionProgramme, TorqueRig
+from valvelib.sim.commissioning import rig_seed
 
 _PHASE = {name: i for i, name in enumerate(RIG_PHASES)}
 
@@ -353,3 +356,18 @@ def test_a_friction_truth_that_is_not_lugre_still_gives_positive_bristle_damping
     plant = population(50, 0)[20]
     fit = identify_lugre(plant.torque_rig().run(seed=rig_seed(20, "torque_rig")))
     assert fit.lugre.sigma1 >= SIGMA1_FLOOR * fit.lugre.sigma0 > 0
+
+
+def test_a_drive_lag_a_third_of_the_datasheets_is_found_not_a_local_minimum():
+    # plant 21 of population(22, 0): a 1.02 ms drive against the datasheet's 3 ms; one
+    # start from 3 ms stopped at 6.2 ms with J at half its value (reached 1.1 %, 0.2 %)
+    plant = population(22, 0)[21]
+    torque = plant.torque_rig().run(seed=rig_seed(21, "torque_rig"))
+    lugre = identify_lugre(torque).lugre
+    rec = plant.drive_test().run(seed=rig_seed(21, "drive_test"))
+    assert rec.drive_time_constant == 3e-3
+    assert len(LAG_STARTS) >= 3 and LAG_STARTS[0] == 1.0
+    drive = identify_drive(rec, lugre)
+    truth = plant.actuator
+    assert drive.drive_time_constant == pytest.approx(truth.drive_time_constant, rel=0.03)
+    assert drive.inertia == pytest.approx(truth.inertia, rel=0.01)

@@ -56,8 +56,8 @@ from ..models.friction import FrictionModel, LuGre
 from ..models.friction.cores import eq7_g, stribeck_curve_ufunc
 from ..models.instruments import DriveRecord, TorqueExperiment
 
-__all__ = ["StribeckPoints", "LuGreFit", "DriveFit", "stribeck_points", "fit_stribeck",
-           "identify_lugre", "identify_drive", "shaft_kinematics"]
+__all__ = ["LAG_STARTS", "StribeckPoints", "LuGreFit", "DriveFit", "stribeck_points",
+           "fit_stribeck", "identify_lugre", "identify_drive", "shaft_kinematics"]
 
 _STATIC = ("fc", "fs", "vs", "sigma2")
 #: Smallest bristle damping the transient fit accepts, as σ1/σ0 [s]: 1 µs, a damping far
@@ -530,6 +530,10 @@ def _lugre_fit(static, se_static, r2, residuals, points, transient) -> LuGreFit:
 # ---------------------------------------------------------------------------
 # The drive test: inertia, damping and drive lag of the installed actuator
 # ---------------------------------------------------------------------------
+#: Starting drive lags of :func:`identify_drive`, in units of the datasheet's [-]: the fit
+#: keeps the start with the least squared error (a true lag a third of the datasheet's, or
+#: three times it, can leave a single start in a local minimum with J off by half).
+LAG_STARTS = (1.0, 1.0 / 3.0, 3.0)
 _DRIVE_PARAMETERS = ("inertia", "damping", "drive_time_constant", "coulomb_correction",
                      "torque_offset", "bristle_damping")
 
@@ -721,7 +725,8 @@ def identify_drive(record: DriveRecord, friction: FrictionModel, window: int = 1
       bristle damping, is a nuisance parameter (the torque rig's reads high, and the
       start of each move shows it). The starting values are the torque balance on the
       sliding samples (linear least squares, with the datasheet's lag
-      ``record.drive_time_constant``: the only use of it) and the friction's σ1.
+      ``record.drive_time_constant``: the only use of it) and the friction's σ1. The fit
+      starts from :data:`LAG_STARTS` times that lag and keeps the least squared error.
 
     Parameters
     ----------
@@ -822,9 +827,15 @@ def identify_drive(record: DriveRecord, friction: FrictionModel, window: int = 1
     x0 = np.array([j0, b0, np.log(lag0), df0, c0, terms.sigma1])
     lo = [1e-9, -np.inf, np.log(0.05 * ts), -terms.fc, -np.inf, 1e-3 * terms.sigma1]
     hi = [np.inf, np.inf, np.log(100.0 * lag0 + 1.0), np.inf, np.inf, 1e3 * terms.sigma1]
-    x0 = np.clip(x0, np.nextafter(lo, np.inf), np.nextafter(hi, -np.inf))
-    sol = least_squares(resid, x0, bounds=(lo, hi), diff_step=1e-4,
-                        x_scale=[0.1 * abs(j0), 0.1, 0.2, 0.5, 0.5, 0.1 * terms.sigma1])
+    scale = [0.1 * abs(j0), 0.1, 0.2, 0.5, 0.5, 0.1 * terms.sigma1]
+    sol = None
+    for factor in LAG_STARTS:  # the datasheet's lag first; the others guard a local minimum
+        start = x0.copy()
+        start[2] += np.log(factor)
+        start = np.clip(start, np.nextafter(lo, np.inf), np.nextafter(hi, -np.inf))
+        trial = least_squares(resid, start, bounds=(lo, hi), diff_step=1e-4, x_scale=scale)
+        if sol is None or trial.cost < (1.0 - 1e-9) * sol.cost:
+            sol = trial
     inertia, damping, log_lag, dfc, offset, sigma1 = (float(v) for v in sol.x)
     lag = float(np.exp(log_lag))
     r = sol.fun
