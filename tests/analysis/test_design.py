@@ -79,11 +79,11 @@ def test_datasheet_lugre_of_the_datasheet_is_not_the_truth():
 
 
 def test_paper_valve_margins_at_rest(designs):
-    # measured: 7.08 dB at 49.3 rad/s, 62.5° at 6.85 rad/s, φ* = 0.213 rad/s (φ = 14 φ*)
+    # measured: 7.26 dB at 76.3 rad/s, 60.6° at 17.6 rad/s, φ* = 0.197 rad/s (φ = 15 φ*)
     d = designs[PAPER.name]
-    assert d.gain_margin == pytest.approx(7.08, abs=0.01)
-    assert d.phase_margin == pytest.approx(62.5, abs=0.1)
-    assert d.phi_star == pytest.approx(0.213, abs=0.001)
+    assert d.gain_margin == pytest.approx(7.26, abs=0.01)
+    assert d.phase_margin == pytest.approx(60.6, abs=0.1)
+    assert d.phi_star == pytest.approx(0.197, abs=0.001)
     assert not d.chatters and d.torque_headroom == pytest.approx(18.0)
 
 
@@ -133,13 +133,13 @@ def test_torque_log_valve_is_designed_on_its_identified_friction(designs):
     # on the datasheet's actuator (the file gives none): 3 ms, so a lower crossover
     assert d.actuator_source == "datasheet defaults"
     assert d.actuator.drive_time_constant == DN100_DATASHEET.drive_time_constant
-    assert (d.lam, d.eta, d.phi) == (25.0, 60.2, 3.73)
+    assert (d.lam, d.eta, d.phi) == (25.4, 60.2, 3.67)
 
 
 def test_lines_print_gains_margins_and_checks_with_units(designs):
     text = "\n".join(designs[PAPER.name].lines())
-    for part in ("λ = 30 1/s", "η = 60 N·m", "φ = 3 rad/s", "gain margin 7.08 dB",
-                 "phase margin 62.5°", "φ* = 0.213 rad/s", "no limit cycle predicted",
+    for part in ("λ = 30 1/s", "η = 60 N·m", "φ = 3 rad/s", "gain margin 7.26 dB",
+                 "phase margin 60.6°", "φ* = 0.197 rad/s", "no limit cycle predicted",
                  "kg·m²", "N·m·s/rad"):
         assert part in text, part
 
@@ -155,7 +155,7 @@ def test_a_heavier_slower_valve_gets_a_lower_crossover(tmp_path):
                                               "0.005\n[friction]\nbreakaway_nm = 150\n"
                                               "running_nm = 100\n"))
     assert d.actuator_source == "valve file"
-    assert d.crossover == pytest.approx(velocity_loop_crossover(5e-3, 100.0, 1e-3), rel=5e-3)
+    assert d.crossover == pytest.approx(velocity_loop_crossover(5e-3, 70.0, 1e-3), rel=5e-3)
     assert d.crossover < 150.0 and d.eta == pytest.approx(214.0)
     # the same rules keep the loop's margins at rest
     assert d.gain_margin > 6.0 and d.phase_margin > 55.0
@@ -168,11 +168,11 @@ def test_a_weak_drive_is_reported(tmp_path):
 
 
 def test_crossover_of_the_paper_valve_spends_its_phase_budget():
-    w = velocity_loop_crossover(2e-3, 100.0, 1e-3)
+    w = velocity_loop_crossover(2e-3, 70.0, 1e-3)
     assert w == pytest.approx(60.0 / 3.0 / TUNING_INERTIA)
-    assert math.degrees(PHASE_BUDGET) == pytest.approx(49.43, abs=0.01)
-    assert velocity_loop_crossover(1e-3, 100.0, 1e-3) > w > velocity_loop_crossover(
-        4e-3, 100.0, 1e-3)
+    assert math.degrees(PHASE_BUDGET) == pytest.approx(56.07, abs=0.01)
+    assert velocity_loop_crossover(1e-3, 70.0, 1e-3) > w > velocity_loop_crossover(
+        4e-3, 70.0, 1e-3)
 
 
 @pytest.mark.parametrize("fs, fc, j, d", [(42.0, 30.0, 0.1032, 0.1), (150.0, 100.0, 0.5, 0.2),

@@ -275,8 +275,8 @@ def test_the_docstring_quotes_the_margin_of_the_full_compensation():
 
     model = commission_valve(0).actuator
     full = loop_transfer(model, SlidingModeController(model=model, kappa=1.0))
-    assert 20 * math.log10(ct.stability_margins(full)[0]) == pytest.approx(0.5, abs=0.05)
-    assert "about 0.5 dB of gain margin" in " ".join(sliding_mode.__doc__.split())
+    assert 20 * math.log10(ct.stability_margins(full)[0]) == pytest.approx(0.6, abs=0.05)
+    assert "about 0.6 dB of gain margin" in " ".join(sliding_mode.__doc__.split())
 
 
 # -- F̂: Eq. 5 on the observer's and the reference's bristle states ------------------------

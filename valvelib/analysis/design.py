@@ -14,8 +14,8 @@ never a plant.
    about η/φ, so the velocity loop crosses over at ω_v ≈ (η/φ)/J. ω_v is placed where the
    drive's torque lag, the velocity filter and the loop delay (hold + backward
    difference, ``Ts``) take together the phase they take at the paper's crossover
-   (:data:`PHASE_BUDGET`, 49.4° at 194 rad/s):
-   atan(ω_v·T_d) + atan(ω_v·τ_f) + ω_v·Ts = 49.4°. A slower drive gets a lower crossover.
+   (:data:`PHASE_BUDGET`, 56.1° at 194 rad/s):
+   atan(ω_v·T_d) + atan(ω_v·τ_f) + ω_v·Ts = 56.1°. A slower drive gets a lower crossover.
 2. **Sliding surface.** λ = ω_v / :data:`CROSSOVER_OVER_LAMBDA` (6.46, the paper's
    194/30): well below the velocity loop.
 3. **Switching gain.** η = :data:`ETA_OVER_BREAKAWAY` × F_s (1.43, the paper's 60/42:
@@ -28,7 +28,7 @@ never a plant.
    describing-function limit cycle); if it is not, φ is widened (the crossover lowered)
    until it is.
 5. **The rest** keeps the defaults: the LuGre compensation with κ = 0.5, the observer gain
-   10 1/s, Ts = 1 ms, the 100 Hz velocity filter; the load adaptation γ keeps its ratio to
+   30 1/s, Ts = 1 ms, the 70 Hz velocity filter; the load adaptation γ keeps its ratio to
    the PD, γ = :data:`LOAD_GAIN_OVER_KD` × η/φ (60 1/s: 1200 N·m/rad on the paper's valve).
 
 For a valve file, the friction comes from the file: identified from its torque log
@@ -43,7 +43,7 @@ above η + F_s.
 
 For the paper's valve file (``examples/valves/paper-dn100.toml``, the tuning point's
 actuator) the rules give back the controller's defaults: λ = 30 1/s, η = 60 N·m,
-φ = 3.0 rad/s, with 7.1 dB and 62° at rest and φ = 14·φ*.
+φ = 3.0 rad/s, with 7.3 dB and 61° at rest and φ = 15·φ*.
 """
 
 from __future__ import annotations
@@ -99,7 +99,7 @@ def _phase_lag(omega, drive_time_constant, filter_time_constant, ts):
 
 
 #: Phase taken at the velocity loop's crossover by the drive lag, the velocity filter and
-#: the loop delay at the tuning point (its actuator and the SMC's defaults) [rad]: 49.4°.
+#: the loop delay at the tuning point (its actuator and the SMC's defaults) [rad]: 56.1°.
 PHASE_BUDGET = _phase_lag(_TUNING_CROSSOVER, TUNING_DRIVE_LAG,
                           1.0 / (2.0 * math.pi * _default("velocity_filter_cutoff")),
                           _default("Ts"))
@@ -140,7 +140,7 @@ def velocity_loop_crossover(drive_time_constant: float, velocity_filter_cutoff: 
 
     Examples
     --------
-    >>> round(velocity_loop_crossover(2e-3, 100.0, 1e-3), 1)   # the paper's valve
+    >>> round(velocity_loop_crossover(2e-3, 70.0, 1e-3), 1)   # the paper's valve
     193.8
     """
     td = float(check_positive(drive_time_constant, "drive_time_constant", "[s]"))
@@ -446,7 +446,7 @@ def design_position_controller(model: ValveActuator, *, Ts: float = _default("Ts
     ...                   drive_time_constant=6e-3)      # a slower drive
     >>> d = design_position_controller(m)
     >>> d.lam, d.eta, d.phi, round(d.gain_margin, 1), d.phi >= 5 * d.phi_star
-    (16.9, 60.0, 5.31, 6.4, True)
+    (17.9, 60.0, 5.03, 6.4, True)
     """
     if not isinstance(model, ValveActuator):
         raise TypeError("model must be a valvelib.ValveActuator (e.g. a commissioned model)")
@@ -540,7 +540,7 @@ def design_position_loop(valve: ValveSpec, *, Ts: float = _default("Ts"),
     ...                  'b = 766.38\\nx0 = 68.75\\np = 2.67\\n[fluid]\\ntemperature_c = 20\\n')
     >>> d = design_position_loop(load_valve(f))
     >>> d.lam, d.eta, d.phi, d.friction_source, round(d.gain_margin, 1)
-    (25.0, 64.3, 3.99, 'datasheet', 6.7)
+    (25.4, 64.3, 3.92, 'datasheet', 6.8)
     """
     if not isinstance(valve, ValveSpec):
         raise TypeError("valve must be a ValveSpec (from valvelib.load_valve)")

@@ -32,7 +32,7 @@ Wit, Olsson, Åström and Lischinsky (1995, IEEE TAC 40(3), Sec. V):
 the measured motion; the rest comes from the bristle state z_r of the *reference* motion
 (a feedforward, no feedback). The reason is the loop at rest: there ẑ follows θ, so the
 observer's σ0·ẑ cancels the presliding spring σ0 of the plant. Cancelled exactly (κ = 1)
-the loop keeps about 0.5 dB of gain margin, and a plant whose σ0 is 15-20 % below the model's
+the loop keeps about 0.6 dB of gain margin, and a plant whose σ0 is 15-20 % below the model's
 is left with a net negative stiffness: the disk hunts. With κ = 0.5 the plant keeps
 σ0 − κ·σ̂0 >= 0.3·σ̂0 of its spring for any σ0 down to 0.8·σ̂0 (0.2·σ̂0 at 0.7·σ̂0), the
 nominal loop has about 7 dB and 60° of margin, and while the reference moves z_r
@@ -241,11 +241,14 @@ class SlidingModeController(PositionController):
 
     The defaults are tuned for the DN100 actuator (J ≈ 0.103 kg·m², 2 ms drive lag) at
     Ts = 1 ms: inside the layer the law is a PD with kd ≈ η/φ = 20 N·m·s/rad, i.e. a
-    velocity-loop crossover ≈ (η/φ)/J ≈ 190 rad/s, where the drive lag, the 100 Hz
-    velocity filter and the sample-and-hold together still leave ~50° of phase (a thinner
+    velocity-loop crossover ≈ (η/φ)/J ≈ 190 rad/s, where the drive lag, the 70 Hz
+    velocity filter and the sample-and-hold together take 56° of phase (a thinner
     layer chatters, see notebook 03); λ = 30 1/s sits well below that crossover; η = 60
-    N·m exceeds the break-away torque Fs = 42 N·m; k = 10 1/s makes the observer's
-    integral action fast enough to remove the residual friction error within ~0.2 s;
+    N·m exceeds the break-away torque Fs = 42 N·m; k = 30 1/s makes the observer's
+    integral action fast enough to remove the residual friction error within ~0.1 s, and
+    with the 70 Hz filter (less encoder noise in ω̂, less dither of the held disk) keeps
+    the creep of a held disk within 4 encoder counts on slow drives too (a population of
+    plants with 1-8 ms drives: 10 1/s and 100 Hz left 6.9 counts at the 95th percentile);
     γ = 1200 N·m/rad (an integral gain γ·λ = 36000 N·m/(rad·s)) rejects the hydrodynamic
     torque and settles the creep of the bristles at a held reference within ~2 s;
     κ = 0.5 (see the module docstring) keeps the loop at rest robust to ±30 % of friction
@@ -330,12 +333,12 @@ class SlidingModeController(PositionController):
     phi: float = 3.0
     Ts: float = 1e-3
     friction_compensation: bool = True
-    observer_gain: float = 10.0
+    observer_gain: float = 30.0
     load_gain: float = 1200.0
     kappa: float = 0.5
     model: object = field(default=None, repr=False, compare=False)
     torque_limit: float | None = None
-    velocity_filter_cutoff: float = 100.0
+    velocity_filter_cutoff: float = 70.0
     angle_sensor: AngleSensor = field(default_factory=AngleSensor)
     inertia: float = field(init=False)
     damping: float = field(init=False)

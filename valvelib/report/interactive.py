@@ -550,7 +550,7 @@ class PositionExplorer(_Explorer):
     skip = 0.2
 
     def __init__(self, actuator=None, reference=None, duration=2.0, dp=50e3, lam=30.0, eta=60.0,
-                 phi=3.0, observer_gain=10.0, model=None, regime="presliding"):
+                 phi=3.0, observer_gain=30.0, model=None, regime="presliding"):
         super().__init__()
         from ..sim.commissioning import as_plant, commissioned_actuator
 

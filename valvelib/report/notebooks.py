@@ -170,7 +170,7 @@ CLAIMS: list[Claim] = [
           "actuator_linearization.smc_lugre_margins_over_seeds.gm_db|"
           "actuator_linearization.smc_lugre_margins_over_seeds.pm_deg",
           "{:.1f} dB / {:.0f}°", "κ = 0.5 of the bristle force from the observer; κ = 1 "
-          "leaves 0.5 dB"),
+          "leaves 0.6 dB"),
     Claim("Sec. 4", "disk-angle steady-state error after a step, Δp 2 bar",
           "SMC + LuGre compensation best (Sec. 4 not available)",
           f"{_POS}.position_step_dp2bar_pid/steady_state_error|"
