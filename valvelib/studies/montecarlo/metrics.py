@@ -153,7 +153,8 @@ def run_metrics(log, theta, omega, nrows, ok, skip, full_scale, hold_after, hold
         # controller keeps trimming) still within one encoder count over the last 0.2 s
         still = o.t - t_change >= hold_after
         j = i
-        while still and j > 0 and o.t - log[j - 1].t <= 0.2:
+        # (the sample 0.2 s back counts: 1e-9 s for the float times)
+        while still and j > 0 and o.t - log[j - 1].t <= 0.2 + 1e-9:
             j -= 1
             if abs(log[j].theta_ref - o.theta_ref) > hold_band:
                 still = False
