@@ -665,3 +665,37 @@ def test_dp_and_timestamp_logs_stream_the_same_in_small_and_large_blocks(
     blocks = estimate_flow_file(log, PAPER, tmp_path / "blocks.csv", block_bytes=block_bytes)
     assert (tmp_path / "blocks.csv").read_bytes() == (tmp_path / "one.csv").read_bytes()
     assert blocks.counts == one.counts and blocks.first_line == one.first_line
+
+
+def test_the_valve_files_water_is_the_valve_specs(paper):
+    spec = load_valve(PAPER)
+    assert paper.specific_gravity == spec.specific_gravity()
+    assert paper.vapour_pressure == spec.vapour_pressure()
+
+
+def test_stored_water_tables_are_the_computed_ones(tmp_path, monkeypatch):
+    from valvelib.analysis import soft_meter
+    from valvelib.models.water import water_specific_gravity
+
+    monkeypatch.setattr(soft_meter, "cache_dir", lambda: tmp_path)
+    k = np.array([280.0, 293.15, 350.0])
+    first = soft_meter._stored("sg", lambda: water_specific_gravity(k))
+    assert (tmp_path / "soft_meter" / "sg.npy").is_file()
+    again = soft_meter._stored("sg", lambda: pytest.fail("computed again"))
+    np.testing.assert_array_equal(again, first)
+    np.testing.assert_array_equal(first, water_specific_gravity(k))
+
+
+def test_a_process_estimating_a_log_imports_no_scipy_fit_or_spline(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    log = _log(tmp_path, temperature=True)
+    code = ("import sys\nfrom valvelib.analysis.soft_meter import estimate_flow_file\n"
+            f"estimate_flow_file({str(log)!r}, {str(PAPER)!r}, {str(tmp_path / 'o.csv')!r})\n"
+            "print(sorted(m for m in ('scipy.optimize', 'scipy.interpolate') "
+            "if m in sys.modules))")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True, env=dict(os.environ)) for _ in range(2)]
+    assert runs[1].stdout.strip() == "[]"  # the second: water's G stored by the first

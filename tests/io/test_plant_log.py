@@ -20,6 +20,7 @@ from valvelib.io.plant_log import (
     parse_number,
     parse_timestamp,
     read_log_header,
+    read_log_span,
     read_plant_log,
 )
 
@@ -258,3 +259,33 @@ def test_blocks_of_any_size_give_the_same_timestamps(tmp_path, block_bytes):
     ns = np.concatenate([b.time_ns for b in blocks])
     k = np.arange(200)
     assert sec.tolist() == k.tolist() and ns.tolist() == (k * 1_000_000).tolist()
+
+
+def test_a_span_read_again_from_a_sample_starts_with_that_sample(tmp_path):
+    rows = [f"{i * 1e-3:.3f},50,{2e5 + i:.1f},1e5" for i in range(50)]
+    rows[10] = "# comment"
+    path = _write(tmp_path, "time_s,opening_pct,p1_pa,p2_pa\n" + "\n".join(rows) + "\n")
+    h = read_log_header(path)
+    with open(path, "rb", buffering=0) as fh:
+        first = read_log_span(h, fh, h.data_offset, h.line + 1, 300)
+        assert not first.eof and 0 < len(first.block) < 49
+        offset, line = first.resume(7)
+        again = read_log_span(h, fh, offset, line, 1 << 20)
+    assert again.eof
+    np.testing.assert_array_equal(again.block.values, read_plant_log_values(path)[7:])
+    assert again.block.lines[0] == first.block.lines[7] == 9
+    assert first.resume(len(first.block)) == (first.end, first.end_line)
+
+
+def read_plant_log_values(path):
+    return np.concatenate([b.values for b in iter_log_blocks(read_log_header(path))])
+
+
+def test_a_line_longer_than_the_block_is_read_whole(tmp_path):
+    path = _write(tmp_path, "time_s,opening_pct,p1_pa,p2_pa,note\n"
+                            f"0.0,50,2e5,1e5,{'x' * 500}\n" + "0.001,50,2e5,1e5,y\n" * 100)
+    h = read_log_header(path)
+    with open(path, "rb", buffering=0) as fh:
+        span = read_log_span(h, fh, h.data_offset, h.line + 1, 16)
+    assert not span.eof and span.block.lines[0] == 2
+    np.testing.assert_array_equal(span.block.values[0, :4], [0.0, 50.0, 2e5, 1e5])

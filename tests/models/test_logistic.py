@@ -55,3 +55,10 @@ def test_a_tight_parameter_is_not_a_problem():
 def test_problems_need_a_logistic():
     with pytest.raises(TypeError, match="model must be a LogisticCv"):
         logistic_problems("logistic")
+
+
+def test_kernel_table_is_the_one_of_the_ufuncs():
+    from valvelib.models.cv import CvCharacteristic
+
+    np.testing.assert_array_equal(PAPER_CV.kernel_table(),
+                                  CvCharacteristic.kernel_table(PAPER_CV))

@@ -80,8 +80,11 @@ Everything per sample is one numba kernel (:func:`soft_meter_kernel`), run on wh
 (:meth:`SoftFlowMeter.estimate`) or block by block on a CSV log
 (:meth:`SoftFlowMeter.prepare` / :func:`estimate_flow_file`) with its state (the current
 runs of readings and the previous time) carried from block to block, and the samples of a
-run that may still become frozen held back to the next block, so the streamed result
-equals the one-shot one whatever the block size.
+run that may still become frozen read again at the head of the next block, so the streamed
+result equals the one-shot one whatever the block size. A log streams in three threads
+(read and parse, estimate, format and write), the kernels releasing the GIL, with three
+blocks in memory. The water's G of the valve file and of the temperature grid is stored
+beside the compiled kernels, so a command's start-up imports no spline code.
 """
 
 from __future__ import annotations
@@ -99,6 +102,7 @@ import numpy as np
 from numba import njit
 
 from ..core.blocks import Block, fields
+from ..core.kernels import cache_dir
 from ..core.tables import table_value
 from ..core.validate import (
     as_samples,
@@ -120,8 +124,8 @@ from ..io.plant_log import (
     LogHeader,
     code_table,
     format_rows,
-    iter_log_blocks,
     read_log_header,
+    read_log_span,
 )
 from ..io.valve_file import ValveSpec, load_valve
 from ..models.cv import (
@@ -192,12 +196,45 @@ def flag_text(code: int) -> str:
 _CODE_TABLE = code_table([flag_text(c).encode() for c in range(1 << len(FLAG_NAMES))])
 
 
+def _stored(name: str, compute) -> np.ndarray:
+    """``compute()`` as a float array, kept in the kernel cache folder for later processes.
+
+    Water's G comes from a cubic spline whose scipy import costs a command more than the
+    rest of its start-up; a process that finds the numbers stored loads them instead. The
+    folder is named by the package's source (:func:`valvelib.core.kernels.cache_dir`), as
+    the compiled kernels are, so a stored number never outlives the code that computed it;
+    one that cannot be read or written is computed again.
+    """
+    path = cache_dir() / "soft_meter" / f"{name}.npy"
+    try:
+        return np.load(path)
+    except (OSError, ValueError, EOFError):
+        pass
+    value = np.asarray(compute(), dtype=float)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        with open(tmp, "wb") as fh:
+            np.save(fh, value)
+        os.replace(tmp, path)
+    except OSError:
+        pass
+    return value
+
+
+def _water_sg_at(temperature_c: float) -> float:
+    """G of water at ``temperature_c`` [°C] [-] (:func:`water_specific_gravity`, stored)."""
+    t = float(temperature_c)
+    return float(_stored(f"water-sg-{t.hex()}",
+                         lambda: [water_specific_gravity(t + 273.15)])[0])
+
+
 @lru_cache(maxsize=1)
 def _water_tables():
     """sg(T) [-] and F_F(p_v)·p_v(T) [Pa] on the kernel's temperature grid."""
     t = _T_LO + _T_STEP * np.arange(_T_N)
     k = t + 273.15
-    sg = np.asarray(water_specific_gravity(k), dtype=float)
+    sg = _stored("water-sg-grid", lambda: water_specific_gravity(k))
     pv = np.asarray(water_vapour_pressure(k), dtype=float)
     ff = np.array([critical_pressure_ratio(v) for v in pv])
     return sg, ff * pv
@@ -748,9 +785,13 @@ class SoftFlowMeter:
             check_path_like(valve, "valve", "valve file (TOML)", alternative="a ValveSpec")
         spec = valve if isinstance(valve, ValveSpec) else load_valve(valve)
         rx, rv = spec.cv_residual_envelope()
+        if spec.is_water:  # the valve file's water, as ValveSpec gives it, G stored
+            t = float(check_in_range(spec.temperature_c, "temperature_c", 0.0, 100.0, "°C"))
+            sg, pv = _water_sg_at(t), float(water_vapour_pressure(t + 273.15))
+        else:
+            sg, pv = spec.specific_gravity(), spec.vapour_pressure()
         return cls(characteristic=spec.characteristic(), meter=spec.pressure_meter(),
-                   specific_gravity=spec.specific_gravity(),
-                   vapour_pressure=spec.vapour_pressure(), water=spec.is_water,
+                   specific_gravity=sg, vapour_pressure=pv, water=spec.is_water,
                    fl_openings=spec.fl_openings, fl_values=spec.fl_values,
                    cv_uncertainty=spec.cv_uncertainty, cv_residual_openings=rx,
                    cv_residual=rv, atmospheric_pressure=spec.atmospheric_pressure,
@@ -1025,24 +1066,51 @@ class FlowJob:
         :data:`TIMESTAMP_OUTPUT_COLUMNS`."""
         return TIMESTAMP_OUTPUT_COLUMNS if self.header.timestamps else OUTPUT_COLUMNS
 
+    def _decided(self, state):
+        """Yield ``(block, frozen)``: the log's samples block by block, each with its frozen
+        samples, once decided.
+
+        The samples from the start of a run of identical readings still open at the end of
+        a block (it may yet become frozen) are not yielded with it: the next block is read
+        from the line of the first of them, so they are parsed again with the samples that
+        decide them (a block that one open run fills is read again twice as long). No
+        block is ever joined to another.
+        """
+        header, size = self.header, self.block_bytes
+        offset, line = header.data_offset, header.line + 1
+        pressures = header.pressure_slots
+        with open(header.path, "rb", buffering=0) as fh:
+            while True:
+                span = read_log_span(header, fh, offset, line, size)
+                block = span.block
+                frozen, cut = self.meter._frozen(block.values, state, span.eof, pressures)
+                if cut == 0 and len(block) and not span.eof:
+                    size *= 2
+                    continue
+                if cut:
+                    yield (block if cut == len(block) else block.head(cut)), frozen[:cut]
+                if span.eof:
+                    return
+                offset, line = span.resume(cut)
+                size = self.block_bytes
+
     def run(self) -> SoftMeterSummary:
         """Stream the log through the meter into the output; return the summary.
 
-        The samples of a run of identical readings that may still become frozen are held
-        back at the end of a block and estimated with the next one (at most the samples of
-        one run: ``frozen_time``, ``frozen_samples`` or :data:`MAX_RUN`), so the output does
-        not depend on the block size.
+        The samples of a run of identical readings that may still become frozen at the end
+        of a block are read again at the head of the next one (at most the samples of one
+        run: ``frozen_time``, ``frozen_samples`` or :data:`MAX_RUN`), so the output does not
+        depend on the block size.
         """
         t0 = _time.perf_counter()
         summary = SoftMeterSummary(log=self.header.path, out=self.out, notes=list(self.notes))
         state = self.meter.new_state()
         totals = [0.0]
-        blocks = iter_log_blocks(self.header, self.block_bytes)
         pressures = self.header.pressure_slots
         needed = (SLOT_TIME, SLOT_OPENING, *pressures) + (
             (SLOT_TEMPERATURE,) if self.use_temperature else ())
         names = self.header.slot_names
-
+        blocks = self._decided(state)
         written = [None]
 
         def write(done, q, lo, hi, flags):
@@ -1051,36 +1119,29 @@ class FlowJob:
                 written[0].result()
             written[0] = writer.submit(lambda: self.fh.write(_format(done, q, lo, hi, flags)))
 
-        def emit(block, final):
-            frozen, cut = self.meter._frozen(block.values, state, final, pressures)
-            done = block if cut == len(block) else block.head(cut)
-            if cut:
-                q, lo, hi, flags = self.meter._run(
-                    done.values, done.malformed, done.text_slots, frozen[:cut],
-                    self.use_temperature, state, pressures=pressures)
-                write(done, q, lo, hi, flags)
-                _tally(summary, done, q, flags, needed, names)
-                good = (flags & BAD_FLAGS) == 0
-                totals[0] += float(np.sum(q[good]))
-            return None if cut == len(block) else block.take(cut, len(block))
-
-        # Three stages, each a thread (the kernels release the GIL): one worker reads and
-        # parses the next block, this thread estimates the current one, another formats
-        # and writes the one before it, in order: three blocks in memory.
-        held = None
+        # Three stages, each a thread (the kernels release the GIL): one worker reads,
+        # parses and decides the frozen runs of the next block, this thread estimates the
+        # current one, another formats and writes the one before it, in order: three blocks
+        # in memory.
         try:
             with ThreadPoolExecutor(max_workers=1) as pool, \
                     ThreadPoolExecutor(max_workers=1) as writer:
                 self.fh.write((",".join(self.columns) + "\n").encode())
                 pending = pool.submit(next, blocks, None)
-                while (block := pending.result()) is not None:
+                while (item := pending.result()) is not None:
                     pending = pool.submit(next, blocks, None)
-                    held = emit(block if held is None else LogBlock.join(held, block), False)
-                if held is not None:
-                    emit(held, True)
+                    done, frozen = item
+                    q, lo, hi, flags = self.meter._run(
+                        done.values, done.malformed, done.text_slots, frozen,
+                        self.use_temperature, state, pressures=pressures)
+                    write(done, q, lo, hi, flags)
+                    _tally(summary, done, q, flags, needed, names)
+                    good = (flags & BAD_FLAGS) == 0
+                    totals[0] += float(np.sum(q[good]))
                 if written[0] is not None:
                     written[0].result()
         finally:
+            blocks.close()
             self.fh.close()
         total = totals[0]
         if summary.valid:

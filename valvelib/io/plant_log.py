@@ -37,8 +37,11 @@ number (``ERR``, ``abc``, a time of the other kind) reads as NaN and marks the s
 *malformed* (the column is noted in :attr:`LogBlock.text_slots`), and so does a line with a
 different number of fields than the header, so the estimator above this layer can flag it.
 
-The file is read in blocks of whole lines (a few MiB, :data:`BLOCK_BYTES`) and parsed by a
-numba kernel in one pass over the bytes, so a log of any length runs in bounded memory. A
+The file is read in blocks of whole lines (a few MiB, :data:`BLOCK_BYTES`), each with one
+read into a buffer of its own, and parsed there by a numba kernel in one pass over the
+bytes, so a log of any length runs in bounded memory and no block is copied to join
+another; :func:`read_log_span` reads from any sample's line, so a block can start again
+from a sample of the one before (:meth:`LogSpan.resume`). A
 number is parsed exactly (correctly rounded, as ``float()``) when its digits, read as an
 integer m with the number = m·10^k, have at most 15 digits and |k| <= 22
 (``250123.4`` = 2501234·10^-1; plant data always are); any other is within a few units in
@@ -60,10 +63,10 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-__all__ = ["LogFormatError", "LogHeader", "LogBlock", "LOG_COLUMNS", "DP_COLUMNS",
+__all__ = ["LogFormatError", "LogHeader", "LogBlock", "LogSpan", "LOG_COLUMNS", "DP_COLUMNS",
            "TIME_COLUMNS", "OPTIONAL_COLUMNS", "BLOCK_BYTES", "read_log_header",
-           "iter_log_blocks", "read_plant_log", "format_rows", "code_table", "parse_number",
-           "parse_timestamp", "SLOT_TIME", "SLOT_OPENING", "SLOT_P1", "SLOT_P2",
+           "iter_log_blocks", "read_log_span", "read_plant_log", "format_rows", "code_table",
+           "parse_number", "parse_timestamp", "SLOT_TIME", "SLOT_OPENING", "SLOT_P1", "SLOT_P2",
            "SLOT_TEMPERATURE", "SLOT_DP", "TIME_NONE", "TIME_SECONDS", "TIME_LOCAL",
            "TIME_UTC"]
 
@@ -220,45 +223,14 @@ class LogBlock:
     def __len__(self) -> int:
         return int(self.values.shape[0])
 
-    def _with(self, index, buf=None, time_start=None, time_end=None) -> "LogBlock":
-        return LogBlock(buf=self.buf if buf is None else buf, values=self.values[index],
-                        malformed=self.malformed[index],
-                        time_start=self.time_start[index] if time_start is None
-                        else time_start,
-                        time_end=self.time_end[index] if time_end is None else time_end,
-                        lines=self.lines[index], text_slots=self.text_slots[index],
-                        time_sec=self.time_sec[index], time_ns=self.time_ns[index],
-                        timestamps=self.timestamps)
-
     def head(self, stop: int) -> "LogBlock":
         """The first ``stop`` samples, sharing this block's arrays (no copy)."""
-        return self._with(slice(None, stop))
-
-    def take(self, start: int, stop: int) -> "LogBlock":
-        """Samples ``start:stop`` as a block of their own (their time texts copied)."""
-        ts, te = self.time_start[start:stop], self.time_end[start:stop]
-        lengths = te - ts
-        offsets = np.concatenate(([0], np.cumsum(lengths)))
-        index = np.repeat(ts - offsets[:-1], lengths) + np.arange(offsets[-1])
-        return self._with(np.arange(start, stop), buf=self.buf[index],
-                          time_start=offsets[:-1].astype(np.int64),
-                          time_end=offsets[1:].astype(np.int64))
-
-    @staticmethod
-    def join(first: "LogBlock", second: "LogBlock") -> "LogBlock":
-        """The samples of ``first`` then those of ``second``, as one block."""
-        shift = first.buf.size
-
-        def cat(name):
-            return np.concatenate([getattr(first, name), getattr(second, name)])
-
-        return LogBlock(buf=cat("buf"), values=cat("values"), malformed=cat("malformed"),
-                        time_start=np.concatenate([first.time_start,
-                                                   second.time_start + shift]),
-                        time_end=np.concatenate([first.time_end, second.time_end + shift]),
-                        lines=cat("lines"), text_slots=cat("text_slots"),
-                        time_sec=cat("time_sec"), time_ns=cat("time_ns"),
-                        timestamps=first.timestamps or second.timestamps)
+        index = slice(None, stop)
+        return LogBlock(buf=self.buf, values=self.values[index],
+                        malformed=self.malformed[index], time_start=self.time_start[index],
+                        time_end=self.time_end[index], lines=self.lines[index],
+                        text_slots=self.text_slots[index], time_sec=self.time_sec[index],
+                        time_ns=self.time_ns[index], timestamps=self.timestamps)
 
 
 # ------------------------------------------------------------------------- kernels
@@ -514,11 +486,12 @@ def _timestamp(buf, s, e):
 
 @njit(cache=True, nogil=True)
 def _parse_block(buf, n, slots, clock, first_line, values, malformed, tstart, tend, tsec,
-                 tns, tkind, lines, text):
+                 tns, tkind, lines, text, starts):
     """Parse the whole lines of ``buf[:n]`` in one pass; return the samples and the lines.
 
     ``clock`` is ``(time_kind, epoch_sec, epoch_ns)`` of the log (``TIME_NONE``: accept any
     time and leave the timestamps absolute: the header's look at the first samples).
+    ``starts`` receives the index in ``buf`` of each sample's line.
     """
     n_fields = slots.size
     n_slots = values.shape[1]
@@ -596,6 +569,7 @@ def _parse_block(buf, n, slots, clock, first_line, values, malformed, tstart, te
         text[row] = bits
         malformed[row] = f != n_fields or bits != 0
         lines[row] = line
+        starts[row] = i
         row += 1
         line += 1
         i = q + 1
@@ -830,7 +804,7 @@ def _first_time(fh, header_slots, first_line):
         data = rest + chunk
         cut = data.rfind(b"\n") if chunk else len(data) - 1
         if cut >= 0:
-            block, _, kinds = _parse(data[:cut + 1], header_slots, first_line, clock)
+            block, _, kinds, _ = _parse(data[:cut + 1], header_slots, first_line, clock)
             hit = np.flatnonzero(kinds)
             if hit.size:
                 i = hit[0]
@@ -898,22 +872,113 @@ def read_log_header(path) -> LogHeader:
                      time_kind=kind, epoch_sec=sec, epoch_ns=ns)
 
 
-def _parse(buf: bytes, slots, first_line, clock, timestamps=False):
-    """(block, lines, kinds): the samples of ``buf``, its number of lines and the kind of
-    each sample's time (``TIME_*``)."""
-    arr = np.frombuffer(buf, dtype=np.uint8)
-    cap = buf.count(b"\n") + 1
+def _parse(buf: bytes, slots, first_line, clock, timestamps=False, size=None):
+    """(block, lines, kinds, starts): the samples of ``buf[:size]`` (default all of it), its
+    number of lines, the kind of each sample's time (``TIME_*``) and the index in ``buf``
+    of each sample's line."""
+    size = len(buf) if size is None else size
+    arr = np.frombuffer(buf, dtype=np.uint8, count=size)
+    cap = buf.count(b"\n", 0, size) + 1
     values = np.empty((cap, _N_SLOTS))
     malformed = np.empty(cap, dtype=np.bool_)
-    tstart, tend, tsec, tns, lines, text = (np.empty(cap, dtype=np.int64) for _ in range(6))
+    tstart, tend, tsec, tns, lines, text, starts = (np.empty(cap, dtype=np.int64)
+                                                    for _ in range(7))
     tkind = np.empty(cap, dtype=np.int8)
     n, n_lines = _parse_block(arr, arr.size, slots, clock, first_line, values, malformed,
-                              tstart, tend, tsec, tns, tkind, lines, text)
+                              tstart, tend, tsec, tns, tkind, lines, text, starts)
     block = LogBlock(buf=arr, values=values[:n], malformed=malformed[:n],
                      time_start=tstart[:n], time_end=tend[:n], lines=lines[:n],
                      text_slots=text[:n], time_sec=tsec[:n], time_ns=tns[:n],
                      timestamps=timestamps)
-    return block, n_lines, tkind[:n]
+    return block, n_lines, tkind[:n], starts[:n]
+
+
+def _check_block_bytes(block_bytes) -> int:
+    if isinstance(block_bytes, bool) or not isinstance(block_bytes, int) or block_bytes < 1:
+        raise ValueError(f"block_bytes must be an integer >= 1 (got {block_bytes!r})")
+    return block_bytes
+
+
+@dataclass(frozen=True, eq=False)
+class LogSpan:
+    """The samples of the whole lines read from one position of a log (:func:`read_log_span`).
+
+    Attributes
+    ----------
+    block : LogBlock
+        The samples.
+    starts : numpy.ndarray
+        int64, byte offset in the file of each sample's line.
+    end : int
+        Byte offset in the file just past the last line read.
+    end_line : int
+        Line number of the line at ``end`` (1-based).
+    eof : bool
+        True when the lines read end the file.
+    """
+
+    block: LogBlock
+    starts: np.ndarray
+    end: int
+    end_line: int
+    eof: bool
+
+    def resume(self, i: int) -> tuple[int, int]:
+        """``(offset, line)`` from which to read again so that sample ``i`` comes first
+        (``len(block)``: the lines after this span)."""
+        if i >= len(self.block):
+            return self.end, self.end_line
+        return int(self.starts[i]), int(self.block.lines[i])
+
+
+def read_log_span(header: LogHeader, fh, offset: int, line: int,
+                  block_bytes: int = BLOCK_BYTES) -> LogSpan:
+    """Read and parse the whole lines of about ``block_bytes`` bytes at byte ``offset``.
+
+    A block is read with one call into a buffer of its own and parsed in place (no copy
+    joins it to the one before), so a caller can read again from any sample's line
+    (:meth:`LogSpan.resume`).
+
+    Parameters
+    ----------
+    header : LogHeader
+        From :func:`read_log_header`.
+    fh : file object
+        The log, opened in binary mode (``readinto``/``seek``), e.g. ``open(path, "rb",
+        buffering=0)``.
+    offset : int
+        Byte offset of a line's start (``header.data_offset`` for the first).
+    line : int
+        Its line number (1-based; ``header.line + 1`` for the first).
+    block_bytes : int
+        Bytes to read, >= 1; a line longer than this is read whole.
+
+    Returns
+    -------
+    LogSpan
+    """
+    size = _check_block_bytes(block_bytes)
+    clock = (header.time_kind, header.epoch_sec, header.epoch_ns)
+    while True:
+        fh.seek(offset)
+        buf = bytearray(size)
+        got = 0
+        view = memoryview(buf)
+        while got < size:
+            k = fh.readinto(view[got:])
+            if not k:
+                break
+            got += k
+        view.release()
+        eof = got < size
+        used = got if eof else buf.rfind(b"\n", 0, got) + 1
+        if used == 0 and not eof:  # no whole line yet: a longer read
+            size *= 2
+            continue
+        block, n_lines, _, starts = _parse(buf, header.slots, line, clock, header.timestamps,
+                                           used)
+        return LogSpan(block=block, starts=starts + offset, end=offset + used,
+                       end_line=line + n_lines, eof=eof)
 
 
 def iter_log_blocks(header: LogHeader, block_bytes: int = BLOCK_BYTES):
@@ -926,32 +991,16 @@ def iter_log_blocks(header: LogHeader, block_bytes: int = BLOCK_BYTES):
     block_bytes : int
         Bytes read at a time, >= 1 (a line longer than this is read whole).
     """
-    if isinstance(block_bytes, bool) or not isinstance(block_bytes, int) or block_bytes < 1:
-        raise ValueError(f"block_bytes must be an integer >= 1 (got {block_bytes!r})")
-    line = header.line + 1
-    clock = (header.time_kind, header.epoch_sec, header.epoch_ns)
-    stamps = header.timestamps
-    with open(header.path, "rb") as fh:
-        fh.seek(header.data_offset)
-        rest = b""
+    _check_block_bytes(block_bytes)
+    offset, line = header.data_offset, header.line + 1
+    with open(header.path, "rb", buffering=0) as fh:
         while True:
-            chunk = fh.read(block_bytes)
-            if not chunk:
-                if rest:
-                    block, _, _ = _parse(rest, header.slots, line, clock, stamps)
-                    if len(block):
-                        yield block
+            span = read_log_span(header, fh, offset, line, block_bytes)
+            if len(span.block):
+                yield span.block
+            if span.eof:
                 return
-            data = rest + chunk if rest else chunk
-            cut = data.rfind(b"\n")
-            if cut < 0:
-                rest = data
-                continue
-            rest = data[cut + 1:]
-            block, n_lines, _ = _parse(data[:cut + 1], header.slots, line, clock, stamps)
-            line += n_lines
-            if len(block):
-                yield block
+            offset, line = span.end, span.end_line
 
 
 def read_plant_log(path) -> dict:

@@ -638,7 +638,10 @@ class ValveSpec:
             "source": self.source, "cv": self._characteristic.as_dict(),
             "cv_uncertainty": self.cv_uncertainty,
             "fl": {"openings": self.fl_openings.tolist(), "values": self.fl_values.tolist()},
-            "fluid": {"temperature_c": self.temperature_c, **self._fluid},
+            "fluid": {"temperature_c": self.temperature_c,
+                      "specific_gravity": self.specific_gravity(),
+                      "vapour_pressure_pa": self.vapour_pressure(),
+                      "critical_pressure_pa": self.critical_pressure},
             "pressure_meters": dict(self.meters),
             "dp_meter": None if self.dp_meters is None else dict(self.dp_meters),
             "actuator": self.actuator_params(),
@@ -873,10 +876,8 @@ def _fluid(r: _Reader, t: dict):
             if key in t:
                 r.fail(f"[fluid].{key}", "only with specific_gravity (water's comes from "
                                          "temperature_c)")
-        w = water_properties(t["temperature_c"] + 273.15)
-        fluid = {"specific_gravity": w.specific_gravity, "vapour_pressure_pa":
-                 w.vapour_pressure, "critical_pressure_pa": WATER_PC,
-                 "viscosity_pa_s": t.get("viscosity_pa_s")}
+        # water's G and p_v come from temperature_c when asked (ValveSpec.specific_gravity)
+        fluid = {"critical_pressure_pa": WATER_PC, "viscosity_pa_s": t.get("viscosity_pa_s")}
         return fluid, t["temperature_c"], t.get("name", "water")
     fluid = {"specific_gravity": t["specific_gravity"],
              "vapour_pressure_pa": t.get("vapour_pressure_pa",

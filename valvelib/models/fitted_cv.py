@@ -36,7 +36,6 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import OptimizeWarning, curve_fit
 
 from ..core.plotting import figure
 from ..core.validate import as_output, as_samples, check_in_range
@@ -236,6 +235,8 @@ def least_squares_fit(curve, x, y, starts, bounds, sigma=None, what="the fit"):
     ValueError
         If no start converges to finite parameters and covariance.
     """
+    from scipy.optimize import OptimizeWarning, curve_fit  # at first fit, not at import
+
     best = None
     for guess in starts:
         try:

@@ -26,7 +26,9 @@ import numpy as np
 from numba import njit
 
 from ..core.kernels import lazy_vectorize
+from ..core.tables import cubic_table
 from ..core.validate import as_output, check_finite, check_in_range, check_positive
+from .cv import TABLE_OPENINGS
 from .fitted_cv import CvFit, FittedCv, check_fit_data, fit_record, least_squares_fit
 
 __all__ = ["LogisticCv", "PAPER_CV", "PAPER_R_SQUARED", "logistic_cv", "logistic_opening",
@@ -93,6 +95,18 @@ def _logistic_opening_ufunc(cv, a, b, x0, p):
 @lazy_vectorize([f"{_F8}({', '.join([_F8] * 5)})"], cache=True)
 def _logistic_slope_ufunc(x, a, b, x0, p):
     return logistic_slope(x, a, b, x0, p)
+
+
+@njit(cache=True)
+def _logistic_nodes(x, a, b, x0, p):
+    """Cv [US Cv] and dCv/dx [US Cv per %] of Eq. 2 at the openings ``x`` [%], by the same
+    cores as the ufuncs (one compiled loop: a kernel table without building two ufuncs)."""
+    cv = np.empty(x.size)
+    slope = np.empty(x.size)
+    for i in range(x.size):
+        cv[i] = logistic_cv(x[i], a, b, x0, p)
+        slope[i] = logistic_slope(x[i], a, b, x0, p)
+    return cv, slope
 
 
 def _logistic(x, a, b, x0, p):
@@ -193,6 +207,13 @@ class LogisticCv(FittedCv):
         """Slope dCv/dx of Eq. (2) [US Cv per %] (the gain the flow loop sees)."""
         x = check_in_range(opening, "opening", 0.0, 100.0, "%")
         return as_output(_logistic_slope_ufunc(x, self.a, self.b, self.x0, self.p))
+
+    def kernel_table(self) -> np.ndarray:
+        """Dense (3, n) cubic table of Eq. 2 for the kernels
+        (:meth:`~valvelib.models.cv.CvCharacteristic.kernel_table`), its nodes and slopes
+        from the cores in one compiled loop."""
+        x = TABLE_OPENINGS
+        return cubic_table(x, *_logistic_nodes(x, self.a, self.b, self.x0, self.p))
 
     def scaled(self, factor: float) -> "LogisticCv":
         """The same shape with every Cv multiplied by ``factor`` [-] (another vendor's valve;

@@ -28,9 +28,9 @@ tables is 273.15-373.15 K (liquid water at atmospheric pressure).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ..core.validate import as_output, check_in_range
 
@@ -66,8 +66,17 @@ _MU_MPAS = np.array([
     1.7914, 1.3059, 1.0016, 0.7972, 0.6527, 0.5465, 0.4660, 0.4035, 0.3540, 0.3142,
     0.2816,
 ])
-_RHO_SPLINE = CubicSpline(_T_RHO_C + 273.15, _RHO)
-_LNMU_SPLINE = CubicSpline(_T_MU_C + 273.15, np.log(_MU_MPAS * 1e-3))
+
+
+@lru_cache(maxsize=1)
+def _splines():
+    """The cubic splines of density [kg/m³] and ln viscosity [ln Pa·s] over temperature [K]
+    (built at the first property asked: importing scipy.interpolate costs more than the
+    rest of a command's start-up)."""
+    from scipy.interpolate import CubicSpline
+
+    return (CubicSpline(_T_RHO_C + 273.15, _RHO),
+            CubicSpline(_T_MU_C + 273.15, np.log(_MU_MPAS * 1e-3)))
 
 # IAPWS-IF97 region 4 (saturation line) coefficients n1..n10.
 _IF97_N = (
@@ -104,7 +113,7 @@ def water_density(temperature):
     >>> round(water_density(293.15), 2)
     998.21
     """
-    return as_output(_RHO_SPLINE(_temperature(temperature)))
+    return as_output(_splines()[0](_temperature(temperature)))
 
 
 def water_vapour_pressure(temperature):
@@ -165,7 +174,7 @@ def water_viscosity(temperature):
     >>> round(water_viscosity(293.15) * 1e3, 4)
     1.0016
     """
-    return as_output(np.exp(_LNMU_SPLINE(_temperature(temperature))))
+    return as_output(np.exp(_splines()[1](_temperature(temperature))))
 
 
 def water_specific_gravity(temperature):
@@ -189,7 +198,8 @@ def water_specific_gravity(temperature):
     >>> round(water_specific_gravity(CV_REFERENCE_TEMPERATURE), 12)
     1.0
     """
-    return as_output(np.asarray(water_density(temperature)) / _RHO_SPLINE(CV_REFERENCE_TEMPERATURE))
+    rho_ref = _splines()[0](CV_REFERENCE_TEMPERATURE)
+    return as_output(np.asarray(water_density(temperature)) / rho_ref)
 
 
 @dataclass(frozen=True)
