@@ -100,6 +100,9 @@ _POW10_SCALE = np.array([float(f"1e{6 - e}") for e in range(306, -307, -1)])
 #: "00" ... "99": two decimal digits at a time.
 _DIGIT_PAIRS = np.frombuffer("".join(f"{k:02d}" for k in range(100)).encode(),
                              dtype=np.uint8).copy()
+#: "0000" ... "9999": four decimal digits at a time.
+_DIGIT_QUADS = np.frombuffer("".join(f"{k:04d}" for k in range(10000)).encode(),
+                             dtype=np.uint8).copy()
 #: Days before each month in a common year.
 _MONTH_DAYS = np.array([31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31], dtype=np.int64)
 
@@ -348,6 +351,43 @@ def _field(buf, s, n):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _number_field(buf, s, n):
+    """:func:`_field` of the field starting at ``buf[s]``, read at once when it is a plain
+    decimal (an optional ``-``, at most 18 digits with an optional point, then a comma, a
+    newline or ``n``), the form of nearly every field of a plant log; any other form goes
+    to :func:`_field`. Both give the same result (the same mantissa and exponent)."""
+    p = s
+    neg = False
+    if p < n and buf[p] == 45:
+        neg = True
+        p += 1
+    mant = 0
+    digits = 0
+    exp10 = 0
+    while p < n:
+        d = buf[p] - 48
+        if d < 0 or d > 9:
+            break
+        mant = mant * 10 + d
+        digits += 1
+        p += 1
+    if p < n and buf[p] == 46:
+        p += 1
+        while p < n:
+            d = buf[p] - 48
+            if d < 0 or d > 9:
+                break
+            mant = mant * 10 + d
+            digits += 1
+            exp10 -= 1
+            p += 1
+    if digits == 0 or digits > 18 or (p < n and not _ends_field(buf[p])):
+        return _field(buf, s, n)
+    v = _scaled(mant, exp10)
+    return (-v if neg else v), True, s, p, p
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _lower(c):
     return c + 32 if 65 <= c <= 90 else c
 
@@ -525,7 +565,7 @@ def _parse_block(buf, n, slots, clock, first_line, values, malformed, tstart, te
         while True:
             slot = slots[f] if f < n_fields else -1
             if slot >= 0:
-                v, ok, a, b, q = _field(buf, p, n)
+                v, ok, a, b, q = _number_field(buf, p, n)
                 if slot == SLOT_TIME:
                     kind = TIME_SECONDS if ok else TIME_NONE
                     sec = 0
@@ -618,12 +658,19 @@ def _write_sci(out, pos, v):
     elif m < 1000000:
         e -= 1
         m = _mantissa(v, e)
-    out[pos] = 48 + m // 1000000
+    # the digits: one, a pair and a quad, by two unsigned divisions
+    um = np.uint64(m)
+    lead = um // np.uint64(1000000)
+    r = um - lead * np.uint64(1000000)
+    a = r // np.uint64(10000)
+    q = np.uint64(4) * (r - a * np.uint64(10000))
+    a2 = np.uint64(2) * a
+    out[pos] = np.uint64(48) + lead
     out[pos + 1] = 46
-    r = m % 1000000
-    _pair(out, pos + 2, r // 10000)
-    _pair(out, pos + 4, (r // 100) % 100)
-    _pair(out, pos + 6, r % 100)
+    out[pos + 2] = _DIGIT_PAIRS[a2]
+    out[pos + 3] = _DIGIT_PAIRS[a2 + np.uint64(1)]
+    for k in range(4):
+        out[pos + 4 + k] = _DIGIT_QUADS[q + np.uint64(k)]
     out[pos + 8] = 101
     if e < 0:
         out[pos + 9] = 45
