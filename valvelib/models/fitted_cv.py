@@ -46,6 +46,14 @@ __all__ = ["FittedCv", "CvFit", "CV_MODELS", "register_cv_model", "cv_model",
            "jacobian_uncertainty"]
 
 
+def curve_fit(*args, **kwargs):
+    """``scipy.optimize.curve_fit``, imported at the first fit (importing scipy.optimize
+    costs a command more than the rest of its start-up)."""
+    from scipy.optimize import curve_fit as fit
+
+    return fit(*args, **kwargs)
+
+
 @dataclass(frozen=True)
 class CvFit:
     """A characteristic fitted to measured Cv points (``FittedCv.fit``).
@@ -235,7 +243,7 @@ def least_squares_fit(curve, x, y, starts, bounds, sigma=None, what="the fit"):
     ValueError
         If no start converges to finite parameters and covariance.
     """
-    from scipy.optimize import OptimizeWarning, curve_fit  # at first fit, not at import
+    from scipy.optimize import OptimizeWarning
 
     best = None
     for guess in starts:
