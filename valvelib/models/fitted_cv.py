@@ -36,7 +36,6 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import OptimizeWarning, curve_fit
 
 from ..core.plotting import figure
 from ..core.validate import as_output, as_samples, check_in_range
@@ -45,6 +44,14 @@ from .cv import CvCharacteristic, r_squared
 __all__ = ["FittedCv", "CvFit", "CV_MODELS", "register_cv_model", "cv_model",
            "cv_model_names", "fit_cv", "least_squares_fit", "check_fit_data",
            "jacobian_uncertainty"]
+
+
+def curve_fit(*args, **kwargs):
+    """``scipy.optimize.curve_fit``, imported at the first fit (importing scipy.optimize
+    costs a command more than the rest of its start-up)."""
+    from scipy.optimize import curve_fit as fit
+
+    return fit(*args, **kwargs)
 
 
 @dataclass(frozen=True)
@@ -237,6 +244,8 @@ def least_squares_fit(curve, x, y, starts, bounds, sigma=None, what="the fit"):
     ValueError
         If no start converges to finite parameters and covariance.
     """
+    from scipy.optimize import OptimizeWarning
+
     best = None
     for guess in starts:
         try:
