@@ -145,6 +145,8 @@ def test_drift_latches_when_system_curve_residual_persists():
     ({"frozen_time": 0.0}, "frozen_time"),
     ({"max_opening_rate": 0.0}, "max_opening_rate"),
     ({"span": (1.0, 0.0)}, "span"),
+    ({"identification_fit": 1.5}, "identification_fit"),
+    ({"prior_closed_loop_time": 0.0}, "prior_closed_loop_time"),
 ])
 def test_bad_configuration_raises(kwargs, name):
     with pytest.raises(ValueError, match=name):
@@ -236,6 +238,35 @@ def test_inertance_is_identified_on_the_controllers_own_moves():
                                    identification_time=0.0)
     _, _, mem = _column_run(off, 0.008, lambda t: 0.008 if t < 0.5 else 0.014, 4.0)
     assert mem[0]["m_hat"] == 3 * M_COLUMN
+
+
+def test_a_poor_fit_keeps_the_prior_inertance():
+    # the same step as above, but no fit is good enough: the prior stays in use, and the
+    # window's r² is logged
+    fc = SensorlessFlowController(PAPER_CV, system_slope=B_LOOP, inertance=3 * M_COLUMN,
+                                  identification_fit=1.0)
+    _, _, mem = _column_run(fc, 0.008, lambda t: 0.008 if t < 0.5 else 0.014, 4.0)
+    assert mem[0]["m_hat"] == 3 * M_COLUMN and mem[0]["m_ident"] == 0.0
+    assert 0.98 < mem[0]["id_r2"] < 1.0
+
+
+def _settling_time(t, q, setpoint, start):
+    out = np.abs(q / setpoint - 1.0) > 0.02
+    late = (t >= start) & out
+    return t[np.nonzero(late)[0][-1] + 1] - start
+
+
+def test_the_law_takes_its_faster_time_constant_once_the_inertance_is_identified():
+    # two equal steps up: the first on the prior (T_c = 0.2 s), the second after the
+    # window of the first identified the column (T_c = 0.12 s)
+    fc = SensorlessFlowController(PAPER_CV, system_slope=B_LOOP, inertance=1.5 * M_COLUMN)
+    t, q, mem = _column_run(fc, 0.008, lambda t: 0.012 if 0.5 <= t < 4.5 or t >= 8.5
+                            else 0.008, 11.0)
+    assert mem[0]["m_ident"] == 1.0
+    first = _settling_time(t[t < 4.5], q[t < 4.5], 0.012, 0.5)
+    second = _settling_time(t, q, 0.012, 8.5)
+    assert second < 0.8 * first
+    assert q[t >= 8.5].max() < 0.012 * 1.02
 
 
 def test_closing_never_asks_for_more_than_the_choked_dp():

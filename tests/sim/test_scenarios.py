@@ -49,9 +49,11 @@ def test_fault_scenario_raises_its_flag_without_nan(name):
 def test_verification_scenario_raises_no_fault(name):
     res = run_scenario(name)
     assert res.fault_flags() == []
-    # 1 s comparisons (ten flow-meter readings each): 10-15 valid, within 1.6 % of reading
+    # 1 s comparisons (ten flow-meter readings each): 9-15 valid (the ramp's last ones are
+    # below the valid Δp of 10 % of span, and the closer the loop tracks the ramp, the
+    # sooner), within 1.6 % of reading
     stats = res.error_statistics()
-    assert stats["n_valid"] >= 10
+    assert stats["n_valid"] >= 9
     assert stats["max_abs_error_pct_of_reading"] < 2.0
     assert res.error_statistics(average=0.1)["n_valid"] >= 90
 

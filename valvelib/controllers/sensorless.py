@@ -53,7 +53,11 @@ Each sample (period ``sample_time``):
    errs on the safe, slower side), then identified on the controller's own moves: for
    ``identification_time`` after each set-point change d is regressed on y
    (slope −1/M); an estimate is taken if y varied by more than
-   ``identification_threshold`` RMS, within a factor ``inertance_span`` of the prior;
+   ``identification_threshold`` RMS and the regression's r² is at least
+   ``identification_fit``, within a factor ``inertance_span`` of the prior. The r² test
+   matters: a small move near full open, where the Cv model's error moves Q̂ as much as
+   the column does, fits with r² ≈ 0.86-0.92 and gives an inertance 23-46 % low, while a
+   set-point step fits with r² > 0.99 within a few percent of the column's;
 5. Δp_v* of the law, then Cv* = Q̂·√(G/Δp_v*)/N, kept within a factor ``cv_excursion``
    of the steady-state Cv of the set point (near full open a valve of little
    authority would otherwise swing end to end on the meters' noise);
@@ -70,6 +74,34 @@ Each sample (period ``sample_time``):
    ``max_opening_rate`` [%/s] and ``max_cv_rate`` [1/s] in ln Cv (what the position
    loop follows without overshoot), and the disk-angle reference of the SMC position
    loop, θ_ref = θ_full·x_ref/100 with θ_full = π/2.
+
+Tuning: T_c and the inertance
+-----------------------------
+With Â the filtered y + M̂·d of step 3, the linearised loop is
+
+.. math::
+
+    \\left[M + H(s)F(s)\\,(\\hat M - M)\\right] s\\,Q = \\frac{\\hat M}{T_c}\\,(Q_{ref} - Q),
+
+with H and F the low-passes of ``head_filter_time`` and T_f: a first-order loop of time
+constant T_c when M̂ = M, whatever the filters. An inertance estimated low (M̂ < M)
+overshoots (7.7 % at M̂ = 0.54·M, T_c = 0.2 s, the filters' 0.15 and 0.1 s), one
+estimated high answers faster than T_c at first, by M̂/M, and then slower. Hence the
+rule:
+
+* T_c = ``closed_loop_time`` = 0.15 s once M̂ is identified: the sum of the time
+  constants of the flow estimate's filters (the acceleration filter T_f = 0.1 s and the
+  Δp filter, 0.05 s), so that the law is not asked to be faster than what it measures;
+* the slower ``prior_closed_loop_time`` = 0.2 s while M̂ is the prior upper estimate
+  (about 1.75 times the column's in the virtual loop), whose first answer is faster
+  than T_c by M̂/M.
+
+Measured on the set-point steps over 10-90 % of range, 20 seeds (p50 / p95 of each
+seed's slowest step and largest overshoot): T_c = 0.10 s: 2.45 / 2.54 s, 4.4 / 5.1 %;
+0.12 s: 2.52 / 2.63 s, 3.4 / 4.0 %; 0.15 s: 2.64 / 2.79 s, 2.2 / 2.8 %; 0.2 s:
+2.92 / 3.17 s, 1.2 / 2.0 %. A smaller T_c buys little, since the step that settles last,
+down to 10 % of range, spends most of its time decelerating the column at the
+choked-Δp limit of step 6 (about 1.8 s of its 2.7 s).
 
 The steady state is the paper's Eq. 1 at the measured Δp; the logged ``cv_req``,
 ``dp_pred`` and ``x_target`` are the set point's steady state, Δp* = Â − B·Q_ref².
@@ -217,11 +249,13 @@ FLOW_CONTROLLER_PARAMETERS = Block("SensorlessFlowController parameters", fields
     cv_rate     1           largest change of ln Cv per sample
     f_alpha     1           pole of the acceleration filter exp(−Ts/T_f)
     tf          s           time constant T_f of the acceleration filter
-    tc          s           closed-loop time constant T_c of the flow
+    tc          s           closed-loop time constant T_c of the flow (inertance identified)
+    tc_prior    s           T_c while the inertance is the prior
     m0          Pa·s²/m³    prior inertance of the water column
     id_n        1           samples of identification after a set-point change (0: off)
     id_var      Pa²         variance of Δp + B·Q̂² a transient must reach to identify
     id_span     1           the identified inertance stays within [m0/id_span, m0·id_span]
+    id_fit      1           smallest r² of the regression an estimate is taken from
     choke_frac  1           fraction of the choked Δp the valve may take in a transient
     span_guard  Pa          distance from the ends of the span where closing stops
     cv_exc      1           largest ratio of the commanded Cv to the steady-state Cv
@@ -262,6 +296,9 @@ FLOW_CONTROLLER_MEMORY = Block("SensorlessFlowController memory", [*FLOW_COMMON_
     s_d          m³/s²     identification: sum of dQ̂/dt
     s_yy         Pa²       identification: sum of y²
     s_dy         Pa·m³/s²  identification: sum of y·dQ̂/dt
+    s_dd         m⁶/s⁴     identification: sum of (dQ̂/dt)²
+    id_r2        1         r² of the last identification window's regression
+    m_ident      1         1.0 once the inertance was identified
     guard_trim   1         ln Cv the choke limit's floor is lowered by (disk lag)
     drift_limit  Pa        drift threshold at the present opening and flow
 """, initial={"p1_last": math.nan, "p2_last": math.nan})])
@@ -332,7 +369,7 @@ def _column_estimates(dp, x_meas, dpf, q_ref, c, m, tab):
     if c.id_n > 0.0:
         if abs(q_ref - m.sp_last) > 0.02 * max(q_ref, m.sp_last, 1e-9):
             m.id_left = c.id_n
-            m.s0 = m.s_y = m.s_d = m.s_yy = m.s_dy = 0.0
+            m.s0 = m.s_y = m.s_d = m.s_yy = m.s_dy = m.s_dd = 0.0
         if m.id_left > 0.0:
             m.id_left -= 1.0
             yl = m.y_lp
@@ -341,13 +378,21 @@ def _column_estimates(dp, x_meas, dpf, q_ref, c, m, tab):
             m.s_d += d
             m.s_yy += yl * yl
             m.s_dy += yl * d
+            m.s_dd += d * d
             if m.id_left <= 0.0:
                 n = m.s0
                 my = m.s_y / n
                 var_y = m.s_yy / n - my * my
                 cov = m.s_dy / n - my * m.s_d / n
-                if var_y > c.id_var and cov < 0.0:
+                var_d = m.s_dd / n - (m.s_d / n) ** 2
+                # the fit's r²: a window whose d and L[y] are not on one line (a small move
+                # near full open, where the Cv model's error moves Q̂ as much as the column
+                # does) gives an inertance biased low, and a low inertance makes the law
+                # overshoot; such a window keeps the estimate in use
+                m.id_r2 = cov * cov / max(var_y * var_d, 1e-300)
+                if var_y > c.id_var and cov < 0.0 and m.id_r2 >= c.id_fit:
                     m.m_hat = min(max(-var_y / cov, c.m0 / c.id_span), c.m0 * c.id_span)
+                    m.m_ident = 1.0
     m.sp_last = q_ref
     # A, the Δp the loop leaves at zero flow: L[y] + M·d holds in transients too
     m.a_est += (1.0 - c.a_alpha) * (m.y_lp + m.m_hat * d - m.a_est)
@@ -375,8 +420,11 @@ def _command(q_ref, p1, p2, dp, dpf, x_meas, c, m, tab):
         m.x_target = table_inverse(tab, max(cv_ss, cv_lo))
     # the column's law: the valve takes the Δp that makes the flow approach the set point
     # with the time constant T_c, Δp_v = A − B·Q̂² − M·(Q_ref − Q̂)/T_c
+    # with the prior inertance (an upper estimate) the column answers the law faster than
+    # T_c, by M̂/M: the law takes the slower T_c of the prior until M̂ is identified
     qc = m.qc
-    dp_des = m.a_est - c.b_sys * qc * qc - m.m_hat * (q_ref - qc) / c.tc
+    tc = c.tc if m.m_ident > 0.0 else c.tc_prior
+    dp_des = m.a_est - c.b_sys * qc * qc - m.m_hat * (q_ref - qc) / tc
     # Eq. 4 validity in the transient: the valve never takes more than choke_frac of the
     # choked Δp (unless the set point itself needs more), and never closes further while
     # a meter is near an end of its span (surge)
@@ -566,7 +614,11 @@ class SensorlessFlowController(FlowController):
     head_filter_time : float
         Time constant of the on-line estimate of A [s], > 0.
     closed_loop_time : float
-        Time constant T_c with which the law moves the flow to its set point [s], > 0.
+        Time constant T_c with which the law moves the flow to its set point once the
+        inertance is identified [s], > 0.
+    prior_closed_loop_time : float
+        T_c while the inertance is still the prior upper estimate [s], > 0 (at least
+        ``closed_loop_time``).
     acceleration_filter_time : float
         Time constant T_f of the filter of the column's acceleration [s], > 0.
     inertance : float
@@ -579,6 +631,9 @@ class SensorlessFlowController(FlowController):
         Window after each set-point change in which M̂ is identified [s], >= 0 (0: never).
     identification_threshold : float
         RMS variation of Δp + B·Q̂² a window must reach for an estimate [Pa], > 0.
+    identification_fit : float
+        Smallest r² of the window's regression an estimate is taken from [-], within
+        [0, 1].
     inertance_span : float
         The identified M̂ stays within [prior/span, prior·span] [-], within [1, 1000].
     choke_margin : float
@@ -674,12 +729,14 @@ class SensorlessFlowController(FlowController):
     system_slope: float = 0.0
     head: float = 0.0
     head_filter_time: float = 0.15
-    closed_loop_time: float = 0.2
+    closed_loop_time: float = 0.15
+    prior_closed_loop_time: float = 0.2
     acceleration_filter_time: float = 0.1
     inertance: float = 0.0
     pipe_bore: float = 0.1
     identification_time: float = 3.0
     identification_threshold: float = 5e3
+    identification_fit: float = 0.98
     inertance_span: float = 5.0
     choke_margin: float = 0.97
     span_guard: float = 0.05
@@ -724,11 +781,13 @@ class SensorlessFlowController(FlowController):
         check_nonnegative(self.head, "head", "Pa")
         check_positive(self.head_filter_time, "head_filter_time", "s")
         check_positive(self.closed_loop_time, "closed_loop_time", "s")
+        check_positive(self.prior_closed_loop_time, "prior_closed_loop_time", "s")
         check_positive(self.acceleration_filter_time, "acceleration_filter_time", "s")
         check_nonnegative(self.inertance, "inertance", "Pa·s²/m³")
         check_positive(self.pipe_bore, "pipe_bore", "m")
         check_nonnegative(self.identification_time, "identification_time", "s")
         check_positive(self.identification_threshold, "identification_threshold", "Pa")
+        check_in_range(self.identification_fit, "identification_fit", 0.0, 1.0)
         check_in_range(self.inertance_span, "inertance_span", 1.0, 1e3)
         check_in_range(self.choke_margin, "choke_margin", 0.5, 1.0)
         check_in_range(self.span_guard, "span_guard", 0.0, 0.25)
@@ -800,9 +859,12 @@ class SensorlessFlowController(FlowController):
             a_alpha=math.exp(-ts / self.head_filter_time), rate=self.max_opening_rate * ts,
             cv_rate=self.max_cv_rate * ts,
             f_alpha=math.exp(-ts / self.acceleration_filter_time),
-            tf=self.acceleration_filter_time, tc=self.closed_loop_time, m0=self.prior_inertance,
+            tf=self.acceleration_filter_time, tc=self.closed_loop_time,
+            tc_prior=max(self.prior_closed_loop_time, self.closed_loop_time),
+            m0=self.prior_inertance,
             id_n=float(round(self.identification_time / ts)),
             id_var=self.identification_threshold**2, id_span=self.inertance_span,
+            id_fit=self.identification_fit,
             choke_frac=self.choke_margin, span_guard=self.span_guard * span,
             cv_exc=self.cv_excursion, guard_gain=ts / 0.3)
 
@@ -898,8 +960,8 @@ class SensorlessFlowController(FlowController):
         return ("setpoint", *cls.instruments)
 
     def signals(self) -> dict:
-        """The controller's Q̂, filtered Δp, opening reference, required Cv, expected Δp
-        and drift residual as signals of a run."""
+        """The controller's Q̂, filtered Δp, opening reference, required Cv, expected Δp,
+        drift residual and the inertance in use as signals of a run."""
         return {
             "qhat": ("flow/estimate", "m³/s", "controller's Q̂ (filtered Δp)"),
             "dpf": ("pressure/dp", "Pa", "Δp used by the controller (filtered)"),
@@ -907,6 +969,7 @@ class SensorlessFlowController(FlowController):
             "cv_req": ("valve/cv_required", "1", "required Cv (US), Eq. 1"),
             "dp_pred": ("pressure/dp_predicted", "Pa", "Δp expected at the set point (A − B·Q²)"),
             "residual": ("pressure/drift_residual", "Pa", "p2 − (p_back + k_down·Q̂²)"),
+            "m_hat": ("flow/inertance", "Pa·s²/m³", "inertance of the water column in use"),
         }
 
 
