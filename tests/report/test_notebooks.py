@@ -231,6 +231,15 @@ def test_index_says_a_value_lies_in_the_papers_range(tmp_path):
         report.write_index(tmp_path, []).read_text()
 
 
+def test_index_shows_the_sensorless_loop_beside_the_metered_one(tmp_path):
+    loops = {"sensorless": {"settle_s": _stat(2.64, 2.79), "startup_settle_s": _stat(4.15, 4.52)},
+             "metered": {"settle_s": _stat(4.01, 4.01), "startup_settle_s": _stat(7.70, 8.26)}}
+    (tmp_path / "summary.json").write_text(json.dumps({"flow_dynamics": loops}))
+    text = report.write_index(tmp_path, []).read_text()
+    assert "<td>2.64 / 4.01 s</td>" in text and "2.79 / 4.01 s" in text
+    assert "<td>4.15 / 7.70 s</td>" in text and "4.52 / 8.26 s" in text
+
+
 def test_index_shows_angle_errors_in_mrad(tmp_path):
     over = {f"position_step_dp2bar_{c}/steady_state_error": _stat(e, 2 * e)
             for c, e in (("pid", 0.0112), ("smc", 7.6e-4), ("smc_lugre", 3.76e-05))}

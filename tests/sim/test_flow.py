@@ -155,6 +155,8 @@ def test_fault_schedule_raises_flag_without_nan(loop, setup):
     ({"setpoint": math.nan}, "setpoint"),
     ({"duration": 0.0}, "duration"),
     ({"speed": 2.0}, "speed"),
+    ({"supply": 1e3}, "supply must start at 0"),
+    ({"supply": ((0.0, 1.0), (0.0, 3e5))}, "supply must stay"),
 ])
 def test_bad_configuration_raises_before_run(loop, setup, kwargs, match):
     fc, inst = setup
@@ -239,3 +241,23 @@ def test_a_table_is_piecewise_linear_and_a_repeated_time_steps(table, t, expecte
 
     np.testing.assert_allclose(_per_period(table, np.asarray(t), "setpoint"), expected,
                                rtol=0, atol=1e-12)
+
+
+def test_a_supply_pressure_step_drives_the_column(loop):
+    # the valve held in manual at 40 %: +30 kPa at the pump suction. At once the column's
+    # inertia shares the step, both taps rise by its downstream share L_d/(L_u + L_d) and
+    # the valve's Δp does not jump; then the column accelerates to a larger flow
+    from valvelib.controllers.metered import ManualOpening
+
+    manual = ManualOpening(40.0, 0.0, step_time=0.0)
+    res = simulate_flow(loop, manual, 0.0, 4.0, supply=((0.0, 1.0, 1.0, 4.0),
+                                                         (0.0, 0.0, 3e4, 3e4)))
+    t, p1, p2, q = (res.time, res["pressure/p1_true"], res["pressure/p2_true"],
+                    res["flow/true"])
+    i = np.searchsorted(t, 1.0)
+    share = loop.downstream_length / (loop.upstream_length + loop.downstream_length)
+    assert p1[i + 1] - p1[i - 1] == pytest.approx(3e4 * share, rel=0.05)
+    assert p2[i + 1] - p2[i - 1] == pytest.approx(3e4 * share, rel=0.05)
+    assert np.all(res["supply/pressure"][t >= 1.0] == 3e4)
+    assert q[i - 1] == pytest.approx(q[0], rel=1e-3)
+    assert q[-1] > q[i - 1] * 1.02

@@ -121,6 +121,26 @@ _POS = "position_control.over_seeds"
 _TRUE_CV = ("true curve = Eq. 2 × a vendor-shaped departure (not logistic); its best Eq. 2: "
             "x0 65.8 %, p 2.85")
 
+#: The loops' comparison of notebook 09 (summary.json ``flow_dynamics``): (quantity, metric,
+#: format, note); each row shows the sensorless loop beside the metered one, on the true flow.
+_FLOW_DYNAMICS_ROWS = (
+    ("slowest set-point step, 10-90 % of range (goal: 3 s at p95)", "settle_s",
+     "{:.2f} / {:.2f} s", "±2 % of the set point; a step unsettled in its 4 s counts as 4 s"),
+    ("largest overshoot of those steps (goal: 5 % at p95)", "overshoot_pct",
+     "{:.1f} / {:.1f} % of the step", ""),
+    ("pump-speed step 100 → 90 %: peak deviation (goal: 5 % at p95)", "disturbance_peak_pct",
+     "{:.1f} / {:.1f} % of set point", ""),
+    ("the same: back within 2 % (goal: 3 s at p95)", "disturbance_settle_s",
+     "{:.2f} / {:.2f} s", ""),
+    ("supply-pressure step +30 kPa: peak deviation", "supply_peak_pct",
+     "{:.1f} / {:.1f} % of set point", "the worse of the step up and the step back"),
+    ("the same: back within 2 %", "supply_settle_s", "{:.2f} / {:.2f} s", ""),
+    ("start-up from 10-100 % open: slowest settling (goal: 5 s at p95)", "startup_settle_s",
+     "{:.2f} / {:.2f} s", "set points 20, 50 and 80 % of range"),
+    ("steady error of the steps", "steady_error_pct", "{:.2f} / {:.2f} % of set point",
+     "the sensorless loop's is its Cv model's, the metered loop's its meter's"),
+)
+
 CLAIMS: list[Claim] = [
     Claim("Sec. 2", "valve size (butterfly)", "100 mm", "cv_fit.valve_diameter_mm", "{:.0f} mm",
           paper_value=100.0),
@@ -246,6 +266,9 @@ CLAIMS: list[Claim] = [
     Claim("beyond", "the same: true-flow ripple, κ = 0.5 / κ = 1", "(not in the paper)",
           "kappa_price.kappa_0p5.flow_ripple_pct_fs|kappa_price.kappa_1.flow_ripple_pct_fs",
           "{:.2f} / {:.2f} % of full scale", "the flow prediction is the same for both"),
+    *(Claim("beyond", f"flow loop, sensorless / metered: {what}", "(not in the paper)",
+            f"flow_dynamics.sensorless.{key}|flow_dynamics.metered.{key}", fmt, note)
+      for what, key, fmt, note in _FLOW_DYNAMICS_ROWS),
 ]
 
 

@@ -67,7 +67,8 @@ def apply_faults(value, meter, t, faults, frozen):
 
 @njit(cache=True, nogil=True)
 def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_tab, fc_use,
-                         pred_p, m1_p, m2_p, mf_p, setpoint, speed, faults, x0, q0, cm, fm, rd,
+                         pred_p, m1_p, m2_p, mf_p, setpoint, speed, supply, faults, x0, q0, cm,
+                         fm, rd,
                          rng, n_sub, fc_every, mf_every, log_every, ts, out, xlog, mlog, fmlog):
     """Run the flow loop for ``setpoint.size`` control periods (the batch entry point).
 
@@ -93,6 +94,11 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
         ``damping`` [s] filters the meter's output, sampled every ``mf_every`` periods).
     setpoint, speed : numpy.ndarray
         Flow set point [m³/s] and relative pump speed [-] per control period.
+    supply : numpy.ndarray
+        Change of the supply pressure at the pump suction per control period [Pa] (a
+        header's or a tank head's change; the return tank's pressure stays): it adds to
+        the loop's static pressure and to the head that drives the column, on a copy of
+        ``rig_p``.
     faults : numpy.ndarray
         Fault schedule, :data:`~valvelib.sim.faults.FAULT_ROW` records.
     x0 : numpy.ndarray
@@ -127,7 +133,12 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
     x = x0
     q = q0
     pred = pred_p[0]
+    # the supply pressure moves the suction tank's pressure against the return tank's:
+    # p_s + δ and a return lift − δ (the kernels of the loop read both from the record)
+    rig_p = rig_p.copy()
     rig = rig_p[0]
+    p_static = rig.pstatic
+    lift = rig.lift
     theta_ref = x[0]
     y_last = x[0]
     frozen = np.full(faults.shape[0], math.nan)
@@ -157,6 +168,8 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
     for k in range(n):
         t = k * ts
         s_k = speed[k]
+        rig.pstatic = p_static + supply[k]
+        rig.lift = lift - supply[k]
         f, p1t, p2t, dpv, p1abs = loop_state(q, cv, fl, s_k, rig_p)
         choked = dpv > choke_dp(p1abs, rig.pv_ff, fl)
         # 1. pressure meters (1 kHz = every period)
@@ -216,6 +229,7 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
             o.dp = dpv
             o.dp_meas_win = dp_win
             o.speed = s_k
+            o.supply = supply[k]
             o.rig_choked = 1.0 if choked else 0.0
             o.flags = float(flags_acc)
             xlog[row, :] = x

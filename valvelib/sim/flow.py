@@ -127,6 +127,7 @@ FLOW_LOG = Block("flow-loop log", fields("""
     dp           Pa    true valve Δp
     dp_meas_win  Pa    measured Δp, flow-meter window
     speed        1     relative pump speed
+    supply       Pa    change of the supply pressure at the pump suction
     rig_choked   1     1.0 if the rig's valve is beyond the choked limit (truth)
     flags        1     OR of the flow controller's flag words since the last row
 """))
@@ -227,6 +228,7 @@ class FlowRun:
     mf_p: np.ndarray
     setpoint: np.ndarray
     speed: np.ndarray
+    supply: np.ndarray
     faults: np.ndarray
     x0: np.ndarray
     q0: float
@@ -281,7 +283,7 @@ class FlowRun:
             self.plant if plant is None else plant, self.pos_p, self.sens_p, self.fc_p,
             self.fc_tab, self.fc_use, self.pred_p, self.m1_p if m1_p is None else m1_p,
             self.m2_p if m2_p is None else m2_p, self.mf_p, self.setpoint, self.speed,
-            self.faults, self.x0.copy(), self.q0, self.cm0.copy(), self.fm0.copy(),
+            self.supply, self.faults, self.x0.copy(), self.q0, self.cm0.copy(), self.fm0.copy(),
             READINGS.empty(1), rng, self.n_sub if n_sub is None else n_sub, self.fc_every,
             self.mf_every, self.log_every, self.ts, log, xlog, mlog, fmlog)
         return FlowLogs(log, xlog, mlog, fmlog, int(rows))
@@ -293,8 +295,8 @@ class FlowRun:
                 self.memory_block.uninitialized(n), self.flow_memory_block.uninitialized(n))
 
 
-def prepare_flow_run(rig, controller, setpoint, duration, *, speed=1.0, faults=(), seed=0,
-                     instruments=None, actuator=None,
+def prepare_flow_run(rig, controller, setpoint, duration, *, speed=1.0, supply=0.0, faults=(),
+                     seed=0, instruments=None, actuator=None,
                      position_controller=default_position_controller, angle_sensor=None,
                      n_sub=10, log_interval=0.01, theta0=None) -> FlowRun:
     """Validate a flow-loop configuration and build the kernel records (see simulate_flow)."""
@@ -327,6 +329,13 @@ def prepare_flow_run(rig, controller, setpoint, duration, *, speed=1.0, faults=(
     spd = _per_period(speed, t, "speed", lo=0.0)
     if np.any(spd > 1.5):
         raise ValueError("speed must be within [0, 1.5] (relative pump speed)")
+    sup = _per_period(supply, t, "supply")
+    if sup[0] != 0.0:
+        raise ValueError(f"supply must start at 0 Pa, the loop's own pressures (got "
+                         f"{sup[0]:g} Pa at t = 0; a change of it is a disturbance)")
+    if np.any(np.abs(sup) > rig.static_pressure):
+        raise ValueError(f"supply must stay within ±static_pressure = "
+                         f"±{rig.static_pressure:g} Pa (got {np.abs(sup).max():g} Pa)")
     fault_list = tuple(faults)
     for f in fault_list:
         if not isinstance(f, MeterFault):
@@ -356,7 +365,7 @@ def prepare_flow_run(rig, controller, setpoint, duration, *, speed=1.0, faults=(
         pred_p=PREDICTION.pack(dp_zero=controller.dp_zero, sg=controller.specific_gravity),
         m1_p=instruments.p1.params(),
         m2_p=instruments.p2.params(), mf_p=instruments.flow.params(), setpoint=sp, speed=spd,
-        faults=fault_arr, x0=np.ascontiguousarray(x0, dtype=np.float64), q0=float(op.q),
+        supply=sup, faults=fault_arr, x0=np.ascontiguousarray(x0, dtype=np.float64), q0=float(op.q),
         cm0=pos.initial_memory(), fm0=controller.initial_memory(theta0),
         memory_block=pos.MEMORY, signals=pos.signals(),
         flow_memory_block=controller.MEMORY, flow_signals=controller.signals(),
@@ -412,8 +421,8 @@ def flow_error_columns(log: np.ndarray) -> dict:
             "flags": rows["flags"].astype(np.int64)}
 
 
-def simulate_flow(rig, controller, setpoint, duration, *, speed=1.0, faults=(), seed=0,
-                  instruments=None, actuator=None,
+def simulate_flow(rig, controller, setpoint, duration, *, speed=1.0, supply=0.0, faults=(),
+                  seed=0, instruments=None, actuator=None,
                   position_controller=default_position_controller, angle_sensor=None,
                   n_sub=10, log_interval=0.01, theta0=None, scenario="") -> "FlowResult":
     """Simulate the flow loop (see the module docstring for what runs each period).
@@ -433,6 +442,10 @@ def simulate_flow(rig, controller, setpoint, duration, *, speed=1.0, faults=(), 
         Simulated time [s], > 0.
     speed : float, callable or (times, values)
         Relative pump speed [-], 0-1.5 (disturbances).
+    supply : float, callable or (times, values)
+        Change of the supply pressure at the pump suction [Pa] (a header's or a tank
+        head's change, the return tank's pressure held): 0 at t = 0, within
+        ±``rig.static_pressure`` (disturbances).
     faults : sequence of MeterFault
         Instrument faults to inject.
     seed : int
@@ -467,7 +480,8 @@ def simulate_flow(rig, controller, setpoint, duration, *, speed=1.0, faults=(), 
     ------
     ValueError
         Negative or non-finite set point, duration <= 0, a flow-controller sample time
-        that is not a multiple of the position loop's Ts, speed outside [0, 1.5].
+        that is not a multiple of the position loop's Ts, speed outside [0, 1.5], a
+        supply pressure that does not start at 0 Pa.
 
     Examples
     --------
@@ -479,8 +493,8 @@ def simulate_flow(rig, controller, setpoint, duration, *, speed=1.0, faults=(), 
     >>> bool(abs(res["flow/true"][-1] / 0.012 - 1) < 0.03)
     True
     """
-    run = prepare_flow_run(rig, controller, setpoint, duration, speed=speed, faults=faults,
-                           seed=seed, instruments=instruments, actuator=actuator,
+    run = prepare_flow_run(rig, controller, setpoint, duration, speed=speed, supply=supply,
+                           faults=faults, seed=seed, instruments=instruments, actuator=actuator,
                            position_controller=position_controller, angle_sensor=angle_sensor,
                            n_sub=n_sub, log_interval=log_interval, theta0=theta0)
     rng = seed_streams(run.params["seed"])[2]
@@ -508,6 +522,7 @@ _SIGNALS = (
     ("pressure/p2_true", "p2", "Pa", "true p2 (gauge)"),
     ("pressure/dp_true", "dp", "Pa", "true valve Δp"),
     ("pump/speed", "speed", "1", "relative pump speed"),
+    ("supply/pressure", "supply", "Pa", "change of the supply pressure at the pump suction"),
 )
 
 #: Flags that make a sample unfit for judging Eq. 4 (instrument faults, Δp, choking).
@@ -770,16 +785,23 @@ class FlowResult(RunResult):
         -------
         dict
             ``startup`` (a :class:`~valvelib.analysis.loop_performance.StepResponse`),
-            ``steps`` (list of them) and ``disturbances`` (list of
+            ``steps`` (list of them), ``disturbances`` (list of
             :class:`~valvelib.analysis.loop_performance.DisturbanceResponse`, from
-            ``pump/speed``).
+            ``pump/speed``) and ``supply_disturbances`` (the same, from
+            ``supply/pressure``; empty for a run without that signal).
         """
         args = (self.time, self["flow/true"], self["flow/setpoint"])
         kw = {"full_scale": self.full_scale, "tolerance": tolerance, "basis": basis,
               "reference": reference}
-        return {"startup": startup_response(*args, disturbance=self["pump/speed"], **kw),
+        speed = self["pump/speed"]
+        supply = self["supply/pressure"] if "supply/pressure" in self.signals \
+            else np.zeros_like(speed)
+        # a start-up ends at the first move of either disturbance
+        moved = (np.abs(speed - speed[0]) > 0) | (np.abs(supply - supply[0]) > 0)
+        return {"startup": startup_response(*args, disturbance=moved.astype(float), **kw),
                 "steps": step_responses(*args, **kw),
-                "disturbances": disturbance_responses(*args, self["pump/speed"], **kw)}
+                "disturbances": disturbance_responses(*args, speed, **kw),
+                "supply_disturbances": disturbance_responses(*args, supply, **kw)}
 
     def plot(self, title: str | None = None):
         """The verification figure (:func:`valvelib.plots.flow.plot_flow_verification`), or

@@ -105,6 +105,9 @@ class FlowScenario:
         for a step).
     speed : tuple or float
         Relative pump speed, constant or (times [s], speeds [-]).
+    supply : tuple or float
+        Change of the supply pressure at the pump suction, constant or (times [s],
+        pressures [Pa]), 0 at t = 0 (:func:`~valvelib.sim.flow.simulate_flow`).
     faults : tuple of MeterFault
         Injected instrument faults.
     rig : dict
@@ -129,6 +132,7 @@ class FlowScenario:
     expected_flags: tuple = ()
     initial_opening: float | None = None
     metered_flags: tuple = ()
+    supply: object = 0.0
 
     kind = "flow"
 
@@ -155,7 +159,8 @@ class FlowScenario:
         plant = as_plant(plant)
         setup = _flow_setup(self, seed, cv_test, kappa, plant, cv_model, controller)
         rig, fc, inst, setpoint, speed, full_scale, pos = setup
-        res = _simulate_flow(rig, fc, setpoint, dur, speed=speed, faults=self.faults, seed=seed,
+        res = _simulate_flow(rig, fc, setpoint, dur, speed=speed, supply=_table(self.supply),
+                             faults=self.faults, seed=seed,
                              instruments=inst, actuator=plant.installed_actuator(),
                              position_controller=pos, scenario=self.name, theta0=self.theta0)
         valve = commission_valve(seed, cv_test, plant)
@@ -273,6 +278,11 @@ _SCENARIO_LIST = [
                  "set point 50 %; pump speed steps to 90 % at 3 s, ramps to 105 % over 8-11 s",
                  15.0, setpoint=((0.0,), (50.0,)),
                  speed=((0.0, 3.0, 3.0, 8.0, 11.0, 15.0), (1.0, 1.0, 0.9, 0.9, 1.05, 1.05))),
+    FlowScenario("flow_supply_disturbance",
+                 "set point 50 %; the supply pressure at the pump suction steps +30 kPa at 3 s "
+                 "(a tank head up 3 m, or a booster on the header), back to 0 at 8 s", 13.0,
+                 setpoint=((0.0,), (50.0,)),
+                 supply=((0.0, 3.0, 3.0, 8.0, 8.0, 13.0), (0.0, 0.0, 30e3, 30e3, 0.0, 0.0))),
     FlowScenario("flow_startup", "set point 50 % of range; the controller takes over a valve "
                  "left fully open (start-up)", 10.0, setpoint=((0.0,), (50.0,)),
                  initial_opening=100.0),
@@ -440,6 +450,11 @@ def _controller(controller: str) -> str:
     return controller
 
 
+def _table(value):
+    """A scenario's constant or (times, values) input as the engine takes it."""
+    return value if np.ndim(value) == 0 else tuple(np.asarray(v, float) for v in value)
+
+
 def _flow_setup(sc: FlowScenario, seed: int, cv_test: str = "improved", kappa=None,
                 plant=None, cv_model: str = CHOSEN, controller: str = "sensorless"):
     if cv_test not in CV_TESTS:
@@ -452,7 +467,7 @@ def _flow_setup(sc: FlowScenario, seed: int, cv_test: str = "improved", kappa=No
     full_scale = loop.full_scale_flow()
     times, pct = sc.setpoint
     setpoint = (np.asarray(times, float), np.asarray(pct, float) / 100.0 * full_scale)
-    speed = sc.speed if np.ndim(sc.speed) == 0 else tuple(np.asarray(v, float) for v in sc.speed)
+    speed = _table(sc.speed)
     valve = commission_valve(seed, cv_test, plant)
     cv, uncertainty = valve.flow_cv(cv_model)
     pos = valve.position_controller()
@@ -491,7 +506,8 @@ def prepare_scenario_run(name: str, duration=None, seed: int = 0, cv_test: str =
     plant = as_plant(plant)
     setup = _flow_setup(sc, seed, cv_test, None, plant, cv_model, controller)
     rig, fc, inst, setpoint, speed, full_scale, pos = setup
-    run = prepare_flow_run(rig, fc, setpoint, dur, speed=speed, faults=sc.faults, seed=seed,
+    run = prepare_flow_run(rig, fc, setpoint, dur, speed=speed, supply=_table(sc.supply),
+                           faults=sc.faults, seed=seed,
                            instruments=inst, actuator=plant.installed_actuator(),
                            position_controller=pos, theta0=sc.theta0)
     run.params["scenario"] = name

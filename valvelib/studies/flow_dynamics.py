@@ -1,4 +1,5 @@
-"""How fast the flow loop is, over seeds: set-point steps, a pump-speed step and start-ups.
+"""How fast the flow loop is, over seeds: set-point steps, a pump-speed step, a
+supply-pressure step and start-ups.
 
 Each seed is the whole commissioned chain (:func:`valvelib.sim.scenarios.run_scenario`);
 each number is measured on the TRUE flow with the conventions of
@@ -23,6 +24,10 @@ seed:
     point 50 %): the peak deviation [% of the set point], the time until the flow is back
     within the band for good [s] (an unrecovered one counts as its window) and the IAE
     ∫|Q − Q_ref| dt [m³]; ``ramp_*`` the same for the speed ramp that follows.
+``supply_peak_pct``, ``supply_settle_s``, ``supply_iae``
+    The supply-pressure steps of ``flow_supply_disturbance`` (+30 kPa at the pump
+    suction at 3 s, back at 8 s, the set point 50 %): the same three measures, the
+    worse of the two steps.
 ``startup_settle_s``, ``startup_undershoot_pct``
     The slowest start-up, and its largest excursion beyond the set point [% of the set
     point], over ``flow_startup`` with the valve left at each of ``STARTUP_OPENINGS``
@@ -55,7 +60,8 @@ DYNAMICS_UNITS = {
     "settled_error_pct": "% of set point",
     "disturbance_peak_pct": "% of set point",
     "disturbance_settle_s": "s", "disturbance_iae": "m³", "ramp_peak_pct": "% of set point",
-    "ramp_settle_s": "s", "startup_settle_s": "s", "startup_undershoot_pct": "% of set point",
+    "ramp_settle_s": "s", "supply_peak_pct": "% of set point", "supply_settle_s": "s",
+    "supply_iae": "m³", "startup_settle_s": "s", "startup_undershoot_pct": "% of set point",
 }
 
 
@@ -97,6 +103,11 @@ def seed_dynamics(seed: int, tolerance: float = 0.02, basis: str = "setpoint",
         "ramp_peak_pct": dist[1].peak_deviation_pct,
         "ramp_settle_s": _time(dist[1]),
     }
+    supply = run("flow_supply_disturbance", seed=seed).dynamics(
+        tolerance, basis, reference)["supply_disturbances"]
+    out["supply_peak_pct"] = max(d.peak_deviation_pct for d in supply)
+    out["supply_settle_s"] = max(_time(d) for d in supply)
+    out["supply_iae"] = max(d.iae for d in supply)
     base = SCENARIOS["flow_startup"]
     starts = []
     if not (len(startup_setpoints) and len(startup_openings)):
@@ -152,7 +163,8 @@ def flow_dynamics_study(n_seeds: int = N_SEEDS, tolerance: float = 0.02,
 
 #: The metrics of the loops' comparison in ``summary.json`` (``flow_dynamics``).
 SUMMARY_METRICS = ("settle_s", "overshoot_pct", "disturbance_peak_pct", "disturbance_settle_s",
-                   "disturbance_iae", "steady_error_pct")
+                   "disturbance_iae", "supply_peak_pct", "supply_settle_s", "supply_iae",
+                   "startup_settle_s", "startup_undershoot_pct", "steady_error_pct")
 
 #: What each loop needs installed: (instrument, what it is for).
 LOOP_INSTRUMENTS = {
@@ -171,11 +183,15 @@ FAULT_CASES = (("flow_meter_failed", "flow meter", "fails (NaN)"),
                ("flow_pressure_frozen", "p1 pressure meter", "freezes"))
 
 
-def loop_comparison(n_seeds: int = N_SEEDS, tolerance: float = 0.02, progress=None) -> dict:
+def loop_comparison(n_seeds: int = N_SEEDS, tolerance: float = 0.02, progress=None,
+                    startup_openings=STARTUP_OPENINGS,
+                    startup_setpoints=STARTUP_SETPOINTS) -> dict:
     """The sensorless and the metered loop over the same seeds: ``{loop: SeedStudy}``.
 
     Each with the metrics of :func:`seed_dynamics` (the set-point steps up and down over
-    10-90 % of range, the pump-speed step; no start-ups), measured on the TRUE flow.
+    10-90 % of range, the pump-speed and the supply-pressure steps, the start-ups from
+    each of ``startup_openings`` to each of ``startup_setpoints``), measured on the TRUE
+    flow.
 
     Parameters
     ----------
@@ -185,6 +201,9 @@ def loop_comparison(n_seeds: int = N_SEEDS, tolerance: float = 0.02, progress=No
         Half-width of the settling band, fraction of the set point [-].
     progress : bool, optional
         Show progress bars.
+    startup_openings, startup_setpoints : sequence of float
+        Openings the start-ups begin at [%] and their set points [% of range] (empty:
+        no start-ups, their metrics NaN).
 
     Returns
     -------
@@ -192,7 +211,8 @@ def loop_comparison(n_seeds: int = N_SEEDS, tolerance: float = 0.02, progress=No
         ``{"sensorless": SeedStudy, "metered": SeedStudy}``.
     """
     return {loop: flow_dynamics_study(n_seeds, tolerance, progress=progress, controller=loop,
-                                      startup_openings=(), startup_setpoints=())
+                                      startup_openings=startup_openings,
+                                      startup_setpoints=startup_setpoints)
             for loop in ("sensorless", "metered")}
 
 
