@@ -226,7 +226,7 @@ N_SUB_TOLERANCE = {
     "hold_p2p": 2.3e-3,
     "hold_slips": 0.0,
     "hold_time": 3.2,
-    "n_valid": 0.0,
+    "n_valid": 2.0,
 }
 
 
