@@ -1,5 +1,6 @@
 """Tests of valvelib.report.rerun: recording, read-back, determinism, failure safety, CLI."""
 
+import json
 import os
 import subprocess
 import sys
@@ -617,6 +618,25 @@ def test_view_web_runs_rerun_until_stopped(runs_dir, monkeypatch, capsys):
     assert cli_main(["view", "--runs", str(runs_dir), "--web"]) == 0
     (cmd,) = calls
     assert "--serve-web" in cmd and cmd[cmd.index("--bind") + 1] == "127.0.0.1"
+
+
+def test_view_web_runs_rerun_with_its_usage_statistics_off(runs_dir, monkeypatch):
+    envs = []
+    monkeypatch.setattr(subprocess, "call", lambda cmd, **k: envs.append(k["env"]) or 0)
+    assert cli_main(["view", "--runs", str(runs_dir), "--web"]) == 0
+    (env,) = envs
+    settings = Path(env["XDG_CONFIG_HOME"]) / "rerun" / "analytics.json"
+    assert json.loads(settings.read_text())["analytics_enabled"] is False
+
+
+def test_viewer_environment_leaves_the_callers_environment_alone(tmp_path):
+    mine = {"PATH": "/bin", "XDG_CONFIG_HOME": "/home/me/.config"}
+    env = rec_viewer.viewer_environment(tmp_path, mine)
+    assert mine == {"PATH": "/bin", "XDG_CONFIG_HOME": "/home/me/.config"}
+    assert env["PATH"] == "/bin" and env["XDG_CONFIG_HOME"] == str(tmp_path / "config")
+    settings = json.loads((tmp_path / "config" / "rerun" / "analytics.json").read_text())
+    assert settings["config_file_path"] == str(tmp_path / "config" / "rerun" / "analytics.json")
+    assert rec_viewer.viewer_environment(tmp_path, mine) == env   # a second start, same file
 
 
 def test_view_spawns_the_viewer_on_every_file(runs_dir, monkeypatch):

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -20,7 +21,7 @@ from .style import import_rerun, plots_for
 from .write import write_result
 
 __all__ = ["WEB_VIEWER_PORT", "GRPC_PORT", "show_inline", "viewer_url", "view_runs",
-           "runs_to_view", "union_blueprint"]
+           "runs_to_view", "union_blueprint", "viewer_environment"]
 
 
 #: Ports of ``valvelib view --web``: the web viewer (HTTP) and rerun's gRPC proxy.
@@ -82,6 +83,42 @@ def _is_headless() -> bool:
     if sys.platform.startswith("linux") or sys.platform.startswith("freebsd"):
         return not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     return False
+
+
+def viewer_environment(folder: Path, environ=None) -> dict:
+    """The environment of a viewer ``valvelib view`` starts: rerun's usage statistics off.
+
+    rerun reads its analytics setting from ``$XDG_CONFIG_HOME/rerun/analytics.json`` and
+    offers no environment variable to turn it off (``rerun analytics disable`` writes that
+    file for the user). The viewer runs with ``XDG_CONFIG_HOME`` at ``folder/config``,
+    whose ``rerun/analytics.json`` says ``analytics_enabled: false``; the user's own rerun
+    settings are left as they are.
+
+    Parameters
+    ----------
+    folder : Path
+        Folder of the viewer's files (created if missing).
+    environ : mapping, optional
+        The environment to start from (default ``os.environ``).
+
+    Returns
+    -------
+    dict
+        The environment for the viewer's process.
+    """
+    config = Path(folder) / "config"
+    rerun_dir = config / "rerun"
+    rerun_dir.mkdir(parents=True, exist_ok=True)
+    settings = {"analytics_enabled": False, "analytics_id": "valvelib-view",
+                "metadata": {}, "config_file_path": str(rerun_dir / "analytics.json"),
+                "data_dir_path": str(Path(folder) / "data" / "rerun" / "analytics")}
+    path = rerun_dir / "analytics.json"
+    text = json.dumps(settings)
+    if not path.is_file() or path.read_text(encoding="utf-8") != text:
+        path.write_text(text, encoding="utf-8")
+    env = dict(os.environ if environ is None else environ)
+    env["XDG_CONFIG_HOME"] = str(config)
+    return env
 
 
 def viewer_url(host: str = "127.0.0.1", web_port: int = WEB_VIEWER_PORT,
@@ -203,7 +240,8 @@ def view_runs(runs="reports/runs", run=None, web=False, dry_run=False,
     On a machine without one (no ``DISPLAY`` / ``WAYLAND_DISPLAY``), it prints the one
     command that serves them to a browser (this function with ``web=True``) and the URL
     to open. With ``web=True`` it runs ``rerun --serve-web`` on the files and the
-    blueprint, bound to ``bind``, after printing that URL.
+    blueprint, bound to ``bind``, after printing that URL. Either runs with rerun's usage
+    statistics off (:func:`viewer_environment`).
 
     Parameters
     ----------
@@ -262,7 +300,7 @@ def view_runs(runs="reports/runs", run=None, web=False, dry_run=False,
             print(_shown_command(cmd))
             return 0
         try:
-            return subprocess.call(cmd)  # noqa: S603 - our own CLI
+            return subprocess.call(cmd, env=viewer_environment(out_dir))  # noqa: S603
         except KeyboardInterrupt:
             return 0
     cmd = rerun + ["--bind", bind, *inputs]
@@ -270,6 +308,7 @@ def view_runs(runs="reports/runs", run=None, web=False, dry_run=False,
     if dry_run:
         print(_shown_command(cmd))
         return 0
-    subprocess.Popen(cmd, start_new_session=True)  # noqa: S603 - our own CLI
+    subprocess.Popen(cmd, start_new_session=True,  # noqa: S603 - our own CLI
+                     env=viewer_environment(out_dir))
     return 0
 
