@@ -267,6 +267,74 @@ def test_index_says_a_truth_shared_by_rows_once(tmp_path):
     assert text.count(html.escape(shared)) == 1 and "<td>as above</td>" in text
 
 
+@pytest.mark.parametrize("kwargs, name", [
+    ({"op": "=<", "value": 3.0}, "op"),
+    ({"op": "<=", "value": "3"}, "value"),
+    ({"op": "<=", "value": float("nan")}, "value"),
+    ({"op": "<="}, "value"),
+    ({"within": 0.0}, "within"),
+    ({"within_rel": -0.1}, "within_rel"),
+    ({"op": "<=", "value": 3.0, "stat": "p90"}, "stat"),
+    ({"op": "<=", "value": 3.0, "part": -1}, "part"),
+    ({"op": "<=", "value": 3.0, "within": 0.5}, "within"),
+    ({}, "op"),
+])
+def test_goal_refuses_bad_arguments_naming_them(kwargs, name):
+    with pytest.raises((TypeError, ValueError), match=rf"\b{name}\b"):
+        report.Goal(**kwargs)
+
+
+def test_claim_refuses_a_goal_on_a_key_it_does_not_have():
+    with pytest.raises(ValueError, match="part"):
+        report.Claim("beyond", "x", "", "a.b|a.c", goal=report.Goal("<=", 1.0, part=2))
+
+
+def test_goal_within_the_papers_rounding():
+    goal = report.Goal.paper_rounding("0.99953")
+    assert goal.met(0.999534, 0.99953) and not goal.met(0.999461, 0.99953)
+    assert goal.text(0.99953) == "0.99953 ± 0.000005 at p50 (the paper's rounding)"
+
+
+GOAL_ROWS = [report.Claim("beyond", "largest flow error", "(not in the paper)", "run.flow",
+                          "{:.2f} %", goal=report.Goal("<=", 3.0, stat="p95", unit="%")),
+             report.Claim("beyond", "disk hold", "(not in the paper)", "run.hold",
+                          "{:.1f} counts", goal=report.Goal("<=", 4.0, stat="p95",
+                                                            unit="counts")),
+             report.Claim("beyond", "ripple", "(not in the paper)", "run.ripple", "{:.2f} %")]
+GOAL_SUMMARY = {"run": {"flow": _stat(1.2, 1.9), "hold": _stat(3.9, 6.9), "ripple": 0.16}}
+
+
+def _goal_index(tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "CLAIMS", GOAL_ROWS)
+    (tmp_path / "summary.json").write_text(json.dumps(GOAL_SUMMARY))
+    return report.write_index(tmp_path, []).read_text()
+
+
+def _row(text, quantity):
+    start = text.index(f"<td>{quantity}</td>")
+    return text[start:text.index("</tr>", start)]
+
+
+def test_index_marks_a_missed_goal_and_counts_it_in_the_header(tmp_path, monkeypatch):
+    text = _goal_index(tmp_path, monkeypatch)
+    assert "≤ 4 counts at p95: <span class='missed'>✗</span>" in _row(text, "disk hold")
+    assert "≤ 3 % at p95: <span class='met'>✓</span>" in _row(text, "largest flow error")
+    assert "<strong>1 of 2 stated goals met</strong>" in text
+
+
+def test_index_shows_no_mark_on_a_row_without_a_goal(tmp_path, monkeypatch):
+    row = _row(_goal_index(tmp_path, monkeypatch), "ripple")
+    assert "<td>0.16 %</td><td>&mdash;</td><td>&mdash;</td><td>&mdash;</td>" in row
+    assert "✓" not in row and "✗" not in row
+
+
+def test_summary_lists_each_goal_with_its_value_and_verdict(tmp_path, monkeypatch):
+    _goal_index(tmp_path, monkeypatch)
+    goals = json.loads((tmp_path / "summary.json").read_text())["goals"]
+    assert goals == {"largest flow error": {"goal": "<= 3 % at p95", "value": 1.9, "met": True},
+                     "disk hold": {"goal": "<= 4 counts at p95", "value": 6.9, "met": False}}
+
+
 def test_index_shows_angle_errors_in_mrad(tmp_path):
     over = {f"position_step_dp2bar_{c}/steady_state_error": _stat(e, 2 * e)
             for c, e in (("pid", 0.0112), ("smc", 7.6e-4), ("smc_lugre", 3.76e-05))}

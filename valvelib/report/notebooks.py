@@ -21,7 +21,9 @@ Run as ``valvelib report --notebooks notebooks --out reports --kernel valvelib``
   notebook's page is still written, with the error in place and a banner that links it.
 * ``<out>/index.html`` links every notebook page; lists, for every number the paper
   states, the paper's value beside the reproduced one and their difference
-  (:data:`CLAIMS`); lists the recorded runs with the command that opens each; and shows
+  (:data:`CLAIMS`), with each row's stated tolerance (:class:`Goal`) marked met or
+  missed, counted in the page's header and written to summary.json under ``goals``;
+  lists the recorded runs with the command that opens each; and shows
   the figures grouped by notebook, each with its caption.
 
 Wall times are printed, never written into summary.json, so two runs give the
@@ -46,9 +48,9 @@ import numpy as np
 
 from .outputs import MANIFEST, read_manifest
 
-__all__ = ["Claim", "CLAIMS", "NotebookFailed", "check_kernel", "execute_notebook",
+__all__ = ["Goal", "Claim", "CLAIMS", "NotebookFailed", "check_kernel", "execute_notebook",
            "figures_missing_from_page", "notebook_title", "mathjax_source", "install_mathjax",
-           "write_index", "build_report", "MATHJAX_URL"]
+           "goal_summary", "write_index", "build_report", "MATHJAX_URL"]
 
 #: Where pages load MathJax from, relative to the reports folder.
 MATHJAX_URL = "_static/mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"
@@ -71,6 +73,187 @@ class _Num(float):
                                               fractional=False, trim="-")
             return f"+{text}" if sign and float(self) >= 0 else text
         return float.__format__(self, spec)
+
+
+#: The comparisons a :class:`Goal` can state against a threshold, with their signs as shown.
+_GOAL_OPS = {"<=": "≤", "<": "<", ">=": "≥", ">": ">", "==": "="}
+
+#: The statistics over seeds a :class:`Goal` can be on (keys of a summary's statistic).
+_GOAL_STATS = ("p5", "p50", "p95", "p99", "min", "max")
+
+
+def _finite(name: str, value, positive: bool = False) -> float:
+    """``value`` as a float, or a TypeError / ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"Goal: {name} must be a real number, got {value!r}")
+    if not np.isfinite(value) or (positive and value <= 0):
+        kind = "a finite number > 0" if positive else "a finite number"
+        raise ValueError(f"Goal: {name} must be {kind}, got {value!r}")
+    return float(value)
+
+
+def _plain(x: float) -> str:
+    """``x`` without exponent or trailing zeros: 3.0 -> '3', 5e-06 -> '0.000005'."""
+    return np.format_float_positional(float(x), trim="-")
+
+
+@dataclass(frozen=True)
+class Goal:
+    """A row's stated tolerance: a threshold, or an agreement with the paper's number.
+
+    A goal is on the value the row shows: the summary's number times the row's
+    ``scale``, and times 100 where the row formats it as a percentage (``{:.1%}``).
+    It states exactly one of a threshold (``op`` and ``value``), an absolute tolerance
+    against the row's ``paper_value`` (``within``) or a relative one (``within_rel``).
+
+    Parameters
+    ----------
+    op : {"<=", "<", ">=", ">", "=="}, optional
+        How the value must compare with ``value``.
+    value : float, optional
+        The threshold [the row's shown unit].
+    within : float, optional
+        Largest |value − paper value| [the row's shown unit], > 0.
+    within_rel : float, optional
+        Largest |value − paper value| / |paper value| [-], > 0.
+    stat : {"p5", "p50", "p95", "p99", "min", "max"} or None
+        The statistic over seeds the goal is on, read from the row's statistic; on a
+        key that holds a single number, the statistic that number is (``gm_db_p5``).
+        None: a single value.
+    unit : str
+        The shown unit, for the goal's text, written after the number with a space
+        unless it starts with one or is "°" ("%" -> "3 %", "°" -> "30°").
+    part : int
+        Which of the row's ``|``-joined keys the goal is on (0: the first).
+    name : str
+        What the goal is on, when a row states several ("GM", "Fc").
+    why : str
+        Where a tolerance comes from, shown after it ("the paper's rounding").
+
+    Raises
+    ------
+    ValueError, TypeError
+        Naming the argument: an unknown ``op`` or ``stat``, no goal or two, a
+        threshold that is not a finite number, a tolerance that is not > 0.
+
+    Examples
+    --------
+    >>> Goal("<=", 3.0, stat="p95", unit="%").text()
+    '≤ 3 % at p95'
+    >>> Goal("<=", 3.0, stat="p95", unit="%").met(1.89)
+    True
+    >>> Goal(within=0.05).text(paper_value=2.67, ascii=True)
+    '2.67 +/- 0.05'
+    """
+
+    op: str | None = None
+    value: float | None = None
+    within: float | None = None
+    within_rel: float | None = None
+    stat: str | None = None
+    unit: str = ""
+    part: int = 0
+    name: str = ""
+    why: str = ""
+
+    def __post_init__(self):
+        kinds = [k for k, v in (("op", self.op), ("within", self.within),
+                                ("within_rel", self.within_rel)) if v is not None]
+        if len(kinds) != 1:
+            raise ValueError("Goal: give exactly one of op (with value), within or within_rel, "
+                             f"got {', '.join(kinds) or 'none'}")
+        if self.op is not None:
+            if self.op not in _GOAL_OPS:
+                raise ValueError(f"Goal: op must be one of {', '.join(_GOAL_OPS)}, "
+                                 f"got {self.op!r}")
+            if self.value is None:
+                raise ValueError(f"Goal: op {self.op!r} needs a value (the threshold)")
+            object.__setattr__(self, "value", _finite("value", self.value))
+        elif self.value is not None:
+            raise ValueError("Goal: value is the threshold of an op; a tolerance against the "
+                             "paper's value is within or within_rel alone")
+        for name in ("within", "within_rel"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, _finite(name, getattr(self, name), True))
+        if self.stat is not None and self.stat not in _GOAL_STATS:
+            raise ValueError(f"Goal: stat must be one of {', '.join(_GOAL_STATS)} or None, "
+                             f"got {self.stat!r}")
+        if isinstance(self.part, bool) or not isinstance(self.part, int) or self.part < 0:
+            raise ValueError(f"Goal: part must be an int >= 0 (a key of the row), "
+                             f"got {self.part!r}")
+        for name in ("unit", "name", "why"):
+            if not isinstance(getattr(self, name), str):
+                raise TypeError(f"Goal: {name} must be a str, got {getattr(self, name)!r}")
+
+    @classmethod
+    def paper_rounding(cls, printed: str, stat: str | None = "p50", **kwargs) -> Goal:
+        """Agreement with the paper's number to the digits it prints.
+
+        Parameters
+        ----------
+        printed : str
+            The paper's number as printed ("0.99953"): the tolerance is half a unit
+            of its last digit.
+        stat : str or None
+            As in :class:`Goal`.
+        **kwargs
+            Other fields of :class:`Goal` (``unit``, ``part``, ``name``).
+
+        Returns
+        -------
+        Goal
+            A tolerance ``within`` of half a unit of the printed number's last digit.
+
+        Examples
+        --------
+        >>> Goal.paper_rounding("0.99953").within
+        5e-06
+        """
+        if not isinstance(printed, str) or not re.fullmatch(r"[+-]?\d+(\.\d+)?", printed):
+            raise ValueError(f"Goal: printed must be a number as the paper prints it "
+                             f"('0.99953'), got {printed!r}")
+        decimals = len(printed.partition(".")[2])
+        return cls(within=round(0.5 * 10.0 ** -decimals, decimals + 1), stat=stat,
+                   why="the paper's rounding", **kwargs)
+
+    def text(self, paper_value: float | None = None, ascii: bool = False) -> str:
+        """The goal written out: ``"≤ 3 % at p95"`` (``"<= 3 % at p95"`` with ``ascii``).
+
+        Parameters
+        ----------
+        paper_value : float, optional
+            The paper's number, for a tolerance against it [the row's shown unit].
+        ascii : bool
+            Operators in ASCII (``<=``, ``+/-``), as summary.json writes them.
+        """
+        unit = self.unit if not self.unit or self.unit[0] in " °" else f" {self.unit}"
+        if self.op is not None:
+            sign = self.op if ascii else _GOAL_OPS[self.op]
+            body = f"{sign} {_plain(self.value)}{unit}"
+        else:
+            pm = "+/-" if ascii else "±"
+            ref = "the paper" if paper_value is None else _plain(paper_value)
+            if self.within is not None:
+                body = f"{ref} {pm} {_plain(self.within)}{unit}"
+            else:
+                body = f"{ref}{unit} {pm} {_plain(100 * self.within_rel)} %"
+        head = f"{self.name} " if self.name else ""
+        at = f" at {self.stat}" if self.stat else ""
+        why = f" ({self.why})" if self.why else ""
+        return f"{head}{body}{at}{why}"
+
+    def met(self, x: float, paper_value: float | None = None) -> bool:
+        """Whether the value ``x`` [the row's shown unit] meets the goal (never for NaN)."""
+        x = float(x)
+        if not np.isfinite(x):
+            return False
+        if self.op is not None:
+            return {"<=": x <= self.value, "<": x < self.value, ">=": x >= self.value,
+                    ">": x > self.value, "==": x == self.value}[self.op]
+        if paper_value is None:
+            raise ValueError("Goal: a tolerance against the paper needs the paper's value")
+        tol = self.within if self.within is not None else self.within_rel * abs(paper_value)
+        return abs(x - paper_value) <= tol
 
 
 @dataclass(frozen=True)
@@ -101,6 +284,16 @@ class Claim:
         deviation column (of the median); None if the paper prints no number.
     truth : str
         Where the virtual rig's truth and the fitted or identified model differ.
+    goal : Goal or tuple of Goal or None
+        The row's stated tolerance (a goal valvelib sets itself, or agreement with
+        the paper's number), or several on its keys (each with a ``name``); None if the
+        row states none: the index then shows no mark.
+
+    Raises
+    ------
+    TypeError, ValueError
+        A ``goal`` that is not a :class:`Goal`, is on a key the row does not have, or
+        is a tolerance against a paper value the row lacks or gives as a range.
     """
 
     topic: str
@@ -112,12 +305,50 @@ class Claim:
     scale: float = 1.0
     paper_value: float | tuple[float, float] | None = None
     truth: str = ""
+    goal: Goal | tuple[Goal, ...] | None = None
+
+    def __post_init__(self):
+        goals = self.goals
+        if not all(isinstance(g, Goal) for g in goals):
+            raise TypeError(f"Claim {self.quantity!r}: goal must be a Goal or a tuple of "
+                            f"Goal, got {self.goal!r}")
+        n_keys = len(self.key.split("|")) if self.key else 0
+        for g in goals:
+            if g.part >= n_keys:
+                raise ValueError(f"Claim {self.quantity!r}: goal part must be below the "
+                                 f"row's {n_keys} keys, got {g.part}")
+            if g.op is None and not isinstance(self.paper_value, (int, float)):
+                raise ValueError(f"Claim {self.quantity!r}: goal within/within_rel needs a "
+                                 f"single paper_value, got {self.paper_value!r}")
+        names = [g.name for g in goals]
+        if len(goals) > 1 and (not all(names) or len(set(names)) < len(names)):
+            raise ValueError(f"Claim {self.quantity!r}: the goals of a row need distinct "
+                             f"names, got {names}")
+
+    @property
+    def goals(self) -> tuple[Goal, ...]:
+        """The row's goals, () if it states none."""
+        if self.goal is None:
+            return ()
+        return self.goal if isinstance(self.goal, tuple) else (self.goal,)
 
 
 _CV = "cv_fit.over_seeds.paper_test"
 _CVI = "cv_fit.over_seeds.improved_test"
 _ID = "lugre_identification.over_seeds"
 _POS = "position_control.over_seeds"
+#: Goals valvelib sets itself (notebooks 03, 05 and 08): the largest flow error [% of the
+#: reading] and the margins at rest [dB, °], on the bad side over seeds or plants.
+_FLOW_GOAL = Goal("<=", 3.0, stat="p95", unit="%")
+_MARGIN_GOALS = (Goal(">=", 6.0, stat="p5", unit="dB", part=0, name="GM"),
+                 Goal(">=", 30.0, stat="p5", unit="°", part=1, name="PM"))
+
+
+def _error_below(bound: float, part: int, name: str) -> Goal:
+    """An identification's error below ``bound`` [%] at p95 of its magnitude (notebook 02)."""
+    return Goal("<", bound, stat="p95", unit="%", part=part, name=name)
+
+
 _TRUE_CV = ("true curve = Eq. 2 × a vendor-shaped departure (not logistic); its best Eq. 2: "
             "x0 65.8 %, p 2.85")
 
@@ -131,7 +362,8 @@ CLAIMS: list[Claim] = [
     Claim("Sec. 2", "Cv unit: 1 US gal/min", "3.785 l/min", "cv_fit.gpm_in_l_per_min",
           "{:.4g} l/min", "from fluids.constants", paper_value=3.785),
     Claim("Sec. 2", "Cv unit: 1 lbf/in²", "0.07 kg/cm²", "cv_fit.psi_in_kgf_per_cm2",
-          "{:.4g} kg/cm²", "from fluids.constants; the paper rounds", paper_value=0.07),
+          "{:.4g} kg/cm²", "from fluids.constants; the paper rounds", paper_value=0.07,
+          goal=Goal.paper_rounding("0.07", stat=None, unit="kg/cm²")),
     Claim("Sec. 2", "test water temperature", "5-40 °C", "cv_fit.water_temperature_c", "{:.0f} °C",
           paper_value=(5.0, 40.0)),
     Claim("Eq. (2)", "a (10 % test, unweighted fit)", "767.25", f"{_CV}.a", "{:.2f}",
@@ -142,6 +374,7 @@ CLAIMS: list[Claim] = [
     Claim("Eq. (2)", "p", "2.67", f"{_CV}.p", "{:.3f}", paper_value=2.67, truth=_TRUE_CV),
     Claim("Eq. (3)", "R² of the fit", "0.99953", f"{_CV}.r_squared", "{:.5f}",
           "the truth's departure was sized to give the paper's R²", paper_value=0.99953,
+          goal=Goal.paper_rounding("0.99953"),
           truth="Eq. 2 fitted to the noise-free truth at 10 % steps: R² 0.99954"),
     Claim("Eq. (2)", "fit error against the true Cv, largest over 10-100 %, 10 % test",
           "(not in the paper)", f"{_CV}.max_error_pct", "{:.3S} %",
@@ -155,22 +388,27 @@ CLAIMS: list[Claim] = [
           "{:+.2%}, {:+.2%}, {:+.2%}",
           "against the true friction at mid travel, mean of both directions",
           truth="truth has seat torque near closed (break-out 78 against 42 N·m), ±6 % by "
-                "direction, bearing load; LuGre has none"),
+                "direction, bearing load; LuGre has none",
+          goal=(_error_below(0.5, 0, "|Fc|"), _error_below(0.5, 1, "|Fs|"),
+                _error_below(3.0, 2, "|vs|"))),
     Claim("Eqs. (5)-(7)", "signed error of σ0, σ1, σ2", "(method; no values printed)",
           f"{_ID}.sigma0_error|{_ID}.sigma1_error|{_ID}.sigma2_error",
           "{:+.1%}, {:+.1%}, {:+.1%}",
           "σ1 reads high: direction asymmetry and the smoothed quantised angle",
           truth="rig filter corner ±10 % off datasheet; shaft lags the programme through "
-                "the coupling"),
+                "the coupling",
+          goal=(_error_below(3.0, 0, "|σ0|"), _error_below(30.0, 1, "|σ1|"),
+                _error_below(1.0, 2, "|σ2|"))),
     Claim("beyond", "drive test: signed error of J, B", "(not in the paper)",
           f"{_ID}.inertia_error|{_ID}.damping_error", "{:+.2%}, {:+.0%}",
-          "B (0.5 N·m·s/rad) is masked by σ2 (6 N·m·s/rad)"),
+          "B (0.5 N·m·s/rad) is masked by σ2 (6 N·m·s/rad)",
+          goal=_error_below(0.5, 0, "|J|")),
     Claim("Sec. 4", "SMC + LuGre loop at rest: gain / phase margin (commissioned model)",
           "(not in the paper)",
           "actuator_linearization.smc_lugre_margins_over_seeds.gm_db|"
           "actuator_linearization.smc_lugre_margins_over_seeds.pm_deg",
           "{:.1f} dB / {:.0f}°", "κ = 0.5 of the bristle force from the observer; κ = 1 "
-          "leaves 0.6 dB"),
+          "leaves 0.6 dB", goal=_MARGIN_GOALS),
     Claim("Sec. 4", "disk-angle steady-state error after a step, Δp 2 bar",
           "SMC + LuGre compensation best (Sec. 4 not available)",
           f"{_POS}.position_step_dp2bar_pid/steady_state_error|"
@@ -196,11 +434,11 @@ CLAIMS: list[Claim] = [
                 "the fit and the datasheet F_L 0.62"),
     Claim("Sec. 4", "the same, largest error (goal: 3 %)", "(Sec. 4 not available)",
           "flow_control.over_seeds.max_abs_error_pct_of_reading", "{:.2f} % of reading",
-          paper_value=None),
+          paper_value=None, goal=_FLOW_GOAL),
     Claim("Sec. 4", "the same over the ramp 10 → 90 % of the range (openings 12-47 %)",
           "(Sec. 4 not available)",
           "flow_control.ramp.over_seeds.max_abs_error_pct_of_reading", "{:.2f} % of reading",
-          "between the plateaus of flow_steps"),
+          "between the plateaus of flow_steps", goal=_FLOW_GOAL),
     Claim("Sec. 4", "largest error with the paper's 10 % Cv test", "(Sec. 4 not available)",
           "flow_control.paper_test.over_seeds.max_abs_error_pct_of_reading",
           "{:.2f} % of reading", "the fit's error at small openings goes into the flow"),
@@ -219,25 +457,28 @@ CLAIMS: list[Claim] = [
           "(not in the paper)", "population.flow_max_error_pct", "{:.2f} % of reading",
           "each plant its own bench, rigs and instruments (notebook 08)",
           truth="each plant's Cv a published table on a spline of ln Cv with a smooth departure; "
-                "the models a PCHIP, a Hyman-filtered spline and Eq. 2"),
+                "the models a PCHIP, a Hyman-filtered spline and Eq. 2", goal=_FLOW_GOAL),
     Claim("beyond", "the same with the paper's Eq. 2 on the same readings", "(not in the paper)",
           "population.eq2_flow_max_error_pct", "{:.1f} % of reading",
           "Eq. 2 cannot follow the bends of real valves"),
     Claim("beyond", "population: largest Cv error where Cv ≥ 3 % of Cv(100 %), chosen model "
           "(goal: 2 % at p95)", "(not in the paper)", "population.cv_max_error_pct", "{:.2f} %",
-          "adaptive test: 21 points at 5 % and 6 where neighbours disagree"),
+          "adaptive test: 21 points at 5 % and 6 where neighbours disagree",
+          goal=Goal("<=", 2.0, stat="p95", unit="%")),
     Claim("beyond", "the same, Eq. 2 fitted to the same points", "(not in the paper)",
           "population.eq2_cv_max_error_pct", "{:.1f} %"),
     Claim("beyond", "population: disk hold after a step (goal: 4 counts at p95, no slip)",
           "(not in the paper)", "population.hold_p2p_counts", "{:.1f} encoder counts",
-          "each controller designed on its commissioned model"),
+          "each controller designed on its commissioned model",
+          goal=Goal("<=", 4.0, stat="p95", unit="counts")),
     Claim("beyond", "population: margins at rest on the true plants, GM / PM at p5 (goals: "
           "6 dB, 30°)", "(not in the paper)", "population.gm_db_p5|population.pm_deg_p5",
-          "{:.2f} dB / {:.0f}°"),
+          "{:.2f} dB / {:.0f}°", goal=_MARGIN_GOALS),
     Claim("beyond", "population: fault flags in fault-free runs (goal: none)", "(not in the paper)",
-          "population.false_flags", "{:.0f}"),
+          "population.false_flags", "{:.0f}", goal=Goal("==", 0)),
     Claim("beyond", "Monte Carlo members that hunt (friction ±30 %, flow held 20 s)",
-          "(not in the paper)", "robustness.hold.hunting_fraction", "{:.1%}"),
+          "(not in the paper)", "robustness.hold.hunting_fraction", "{:.1%}",
+          goal=Goal("==", 0, unit="%")),
     Claim("beyond", "the price of κ = 0.5 while the flow is trimmed: settled position error, "
           "κ = 0.5 / κ = 1", "(not in the paper)",
           "kappa_price.kappa_0p5.position_error_mrad|kappa_price.kappa_1.position_error_mrad",
@@ -663,6 +904,66 @@ def _number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def _shown_factor(fmt: str, part: int) -> float:
+    """100 where the row formats its ``part``-th value as a percentage (``{:.1%}``), else 1."""
+    fields = re.findall(r"\{[^{}]*\}", fmt)
+    return 100.0 if part < len(fields) and fields[part].endswith("%}") else 1.0
+
+
+def _verdicts(claim: Claim, summary: dict) -> list[tuple[Goal, float | None, float | None,
+                                                        bool]]:
+    """(goal, the paper's value it is against or None, the row's value it is on or None,
+    met) per goal [shown unit]."""
+    keys = claim.key.split("|")
+    out = []
+    for goal in claim.goals:
+        factor = claim.scale * _shown_factor(claim.fmt, goal.part)
+        v = _lookup(summary, keys[goal.part])
+        if isinstance(v, dict):
+            v = v.get(goal.stat) if goal.stat else None
+        x = float(v) * factor if _number(v) and np.isfinite(v) else None
+        ref = None
+        if goal.op is None:
+            ref = float(claim.paper_value) * _shown_factor(claim.fmt, goal.part)
+        out.append((goal, ref, x, x is not None and goal.met(x, ref)))
+    return out
+
+
+def _verdict_cell(claim: Claim, summary: dict) -> str:
+    """The goal column: each goal written out with ✓ or ✗; &mdash; for a row without."""
+    parts = []
+    for goal, ref, x, met in _verdicts(claim, summary):
+        mark = ("<span class='met'>✓</span>" if met else "<span class='missed'>✗</span>")
+        if x is None:
+            mark += " <em>not reproduced</em>"
+        parts.append(f"{html.escape(goal.text(ref))}: {mark}")
+    return "<br>".join(parts) or "&mdash;"
+
+
+def goal_summary(claims, summary: dict) -> dict:
+    """``{quantity: {"goal", "value", "met"}}`` of every goal of ``claims`` on ``summary``.
+
+    A row with several goals has one entry per goal, its quantity followed by the goal's
+    name in brackets. The value is in the goal's unit (None if the run did not
+    reproduce it, and then the goal is not met).
+
+    Parameters
+    ----------
+    claims : sequence of Claim
+        The rows.
+    summary : dict
+        The report's summary.json.
+    """
+    out = {}
+    for claim in claims:
+        verdicts = _verdicts(claim, summary)
+        for goal, ref, x, met in verdicts:
+            name = claim.quantity if len(verdicts) == 1 else f"{claim.quantity} ({goal.name})"
+            out[name] = {"goal": goal.text(ref, ascii=True),
+                         "value": None if x is None else float(f"{x:.12g}"), "met": bool(met)}
+    return out
+
+
 def _claim_rows(claims, summary: dict) -> str:
     """The rows of ``claims``, a truth the row above states already said once ("as above")."""
     rows, previous = [], ""
@@ -709,7 +1010,8 @@ def _claim_row(claim: Claim, summary: dict) -> str:
         shown = html.escape(", ".join(str(v) for v in values))
     return (f"<tr><td>{html.escape(claim.topic)}</td><td>{html.escape(claim.quantity)}</td>"
             f"<td>{html.escape(claim.paper)}</td><td>{shown}</td><td>{p95}</td>"
-            f"<td>{deviation}</td><td>{html.escape(claim.truth)}</td>"
+            f"<td>{deviation}</td><td>{_verdict_cell(claim, summary)}</td>"
+            f"<td>{html.escape(claim.truth)}</td>"
             f"<td>{html.escape(claim.note)}</td></tr>")
 
 
@@ -811,7 +1113,7 @@ it).</p>
 <h2>Notebooks</h2><ol>{{links}}</ol>
 <h2>The valve's numbers</h2>
 <table><tr><th>where</th><th>quantity</th><th></th><th>value</th><th>p95</th><th>deviation</th>
-<th>model vs valve</th><th>note</th></tr>
+<th>goal</th><th>model vs valve</th><th>note</th></tr>
 {rows}</table>"""
     return f"valvelib design report: {name}", body
 
@@ -837,6 +1139,14 @@ def write_index(out_dir, pages: list[Path], valve=None) -> Path:
     out_dir = Path(out_dir)
     summary_path = out_dir / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    goals = goal_summary(CLAIMS, summary) if valve is None else {}
+    if goals and summary_path.exists():
+        summary["goals"] = goals
+        summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    n_met = sum(g["met"] for g in goals.values())
+    verdict = (f'<p class="goals"><strong>{n_met} of {len(goals)} stated goals met</strong>. '
+               "The goal column writes out each row's stated tolerance, marked ✓ met or ✗ "
+               "missed; a row that states none shows &mdash;.</p>") if goals else ""
     rows = _claim_rows([c for c in CLAIMS if c.key not in SETUP_KEYS], summary)
     setup_rows = _claim_rows([c for c in CLAIMS if c.key in SETUP_KEYS], summary)
     links = "\n".join(f'<li><a href="{html.escape(p.name)}">{html.escape(_page_title(p))}</a>'
@@ -845,6 +1155,7 @@ def write_index(out_dir, pages: list[Path], valve=None) -> Path:
     title = "valvelib report"
     paper_body = f"""<h1>valvelib: reproduction of "Flow control system design without flow
 meter sensor"</h1>
+{verdict}
 <p class="note"><strong>All data in this report are simulated.</strong> The paper's raw data
 and its Section 4 are not available, so documented virtual rigs (valve test bench, torque rig,
 pipe loop, drive test) with seeded instrument noise stand in for the experiments. Their truths
@@ -862,11 +1173,11 @@ flow meter's reading; the deviation is the median minus the paper's value (and t
 in % of it). The truth column says where the virtual rig's truth and the fitted or identified
 model differ.</p>
 <table><tr><th>where</th><th>quantity</th><th>paper</th><th>reproduced (median)</th>
-<th>p95</th><th>deviation</th><th>truth vs model</th><th>note</th></tr>
+<th>p95</th><th>deviation</th><th>goal</th><th>truth vs model</th><th>note</th></tr>
 {rows}</table>
 <h2>The test's set-up and unit conversions</h2>
 <table><tr><th>where</th><th>quantity</th><th>paper</th><th>here</th>
-<th>p95</th><th>deviation</th><th>truth vs model</th><th>note</th></tr>
+<th>p95</th><th>deviation</th><th>goal</th><th>truth vs model</th><th>note</th></tr>
 {setup_rows}</table>"""
     if valve is not None:
         title, body = _design_index(summary, valve)
@@ -883,7 +1194,8 @@ vertical-align:top}}th{{background:#eee}}
 figure.fig{{margin:0;width:460px}}figure.fig.wide{{width:100%}}
 figure.fig img{{width:100%;height:auto;border:1px solid #ddd}}
 figcaption{{font-size:14px;margin-top:4px}}.meta{{color:#666;font-size:12px}}
-.note{{background:#fff6d5;padding:8px;border-left:4px solid #e0b000}}</style></head><body>
+.note{{background:#fff6d5;padding:8px;border-left:4px solid #e0b000}}
+.met{{color:#070}}.missed{{color:#c00;font-weight:bold}}.goals{{font-size:18px}}</style></head><body>
 {body}
 <p>Sections in <a href="summary.json">summary.json</a>: {html.escape(sections)}.</p>
 <h2>Recorded runs</h2>{_run_list(out_dir)}
