@@ -355,21 +355,23 @@ _TRUE_CV = ("true curve = Eq. 2 × a vendor-shaped departure (not logistic); its
 #: The loops' comparison of notebook 09 (summary.json ``flow_dynamics``): (quantity, metric,
 #: format, note); each row shows the sensorless loop beside the metered one, on the true flow.
 _FLOW_DYNAMICS_ROWS = (
-    ("slowest set-point step, 10-90 % of range (goal: 3 s at p95)", "settle_s",
-     "{:.2f} / {:.2f} s", "±2 % of the set point; a step unsettled in its 4 s counts as 4 s"),
-    ("largest overshoot of those steps (goal: 5 % at p95)", "overshoot_pct",
-     "{:.1f} / {:.1f} % of the step", ""),
-    ("pump-speed step 100 → 90 %: peak deviation (goal: 5 % at p95)", "disturbance_peak_pct",
-     "{:.1f} / {:.1f} % of set point", ""),
-    ("the same: back within 2 % (goal: 3 s at p95)", "disturbance_settle_s",
-     "{:.2f} / {:.2f} s", ""),
+    ("slowest set-point step, 10-90 % of range", "settle_s",
+     "{:.2f} / {:.2f} s", "±2 % of the set point; a step unsettled in its 4 s counts as 4 s",
+     Goal("<=", 3.0, stat="p95", unit="s")),
+    ("largest overshoot of those steps", "overshoot_pct",
+     "{:.1f} / {:.1f} % of the step", "", Goal("<=", 5.0, stat="p95", unit="%")),
+    ("pump-speed step 100 → 90 %: peak deviation", "disturbance_peak_pct",
+     "{:.1f} / {:.1f} % of set point", "", Goal("<=", 5.0, stat="p95", unit="%")),
+    ("the same: back within 2 %", "disturbance_settle_s",
+     "{:.2f} / {:.2f} s", "", Goal("<=", 3.0, stat="p95", unit="s")),
     ("supply-pressure step +30 kPa: peak deviation", "supply_peak_pct",
-     "{:.1f} / {:.1f} % of set point", "the worse of the step up and the step back"),
-    ("the same: back within 2 %", "supply_settle_s", "{:.2f} / {:.2f} s", ""),
-    ("start-up from 10-100 % open: slowest settling (goal: 5 s at p95)", "startup_settle_s",
-     "{:.2f} / {:.2f} s", "set points 20, 50 and 80 % of range"),
+     "{:.1f} / {:.1f} % of set point", "the worse of the step up and the step back", None),
+    ("the same: back within 2 %", "supply_settle_s", "{:.2f} / {:.2f} s", "", None),
+    ("start-up from 10-100 % open: slowest settling", "startup_settle_s",
+     "{:.2f} / {:.2f} s", "set points 20, 50 and 80 % of range",
+     Goal("<=", 5.0, stat="p95", unit="s")),
     ("steady error of the steps", "steady_error_pct", "{:.2f} / {:.2f} % of set point",
-     "the sensorless loop's is its Cv model's, the metered loop's its meter's"),
+     "the sensorless loop's is its Cv model's, the metered loop's its meter's", None),
 )
 
 CLAIMS: list[Claim] = [
@@ -394,7 +396,8 @@ CLAIMS: list[Claim] = [
     Claim("Eq. (2)", "p", "2.67", f"{_CV}.p", "{:.3f}", paper_value=2.67, truth=_TRUE_CV),
     Claim("Eq. (3)", "R² of the fit", "0.99953", f"{_CV}.r_squared", "{:.5f}",
           "the truth's departure was sized to give the paper's R²", paper_value=0.99953,
-          goal=Goal.paper_rounding("0.99953"),
+          goal=Goal(within=1e-4, stat="p50",
+                    why="the scatter of R² between the bench's seeds"),
           truth="Eq. 2 fitted to the noise-free truth at 10 % steps: R² 0.99954"),
     Claim("Eq. (2)", "fit error against the true Cv, largest over 10-100 %, 10 % test",
           "(not in the paper)", f"{_CV}.max_error_pct", "{:.3S} %",
@@ -508,8 +511,9 @@ CLAIMS: list[Claim] = [
           "kappa_price.kappa_0p5.flow_ripple_pct_fs|kappa_price.kappa_1.flow_ripple_pct_fs",
           "{:.2f} / {:.2f} % of full scale", "the flow prediction is the same for both"),
     *(Claim("beyond", f"flow loop, sensorless / metered: {what}", "(not in the paper)",
-            f"flow_dynamics.sensorless.{key}|flow_dynamics.metered.{key}", fmt, note)
-      for what, key, fmt, note in _FLOW_DYNAMICS_ROWS),
+            f"flow_dynamics.sensorless.{key}|flow_dynamics.metered.{key}", fmt, note,
+            goal=goal)   # the goals are the sensorless loop's (the first key)
+      for what, key, fmt, note, goal in _FLOW_DYNAMICS_ROWS),
 ]
 
 
