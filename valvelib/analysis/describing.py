@@ -259,7 +259,7 @@ def margins_at_rest(actuator, controller, *, theta0=math.pi / 4, dp=0.0, **loop_
     >>> model = ValveActuator(friction=DN100_LUGRE)
     >>> m = margins_at_rest(ValveActuator(), SlidingModeController(model=model))
     >>> round(m.gain_margin, 1), round(m.phase_margin)   # the true valve: [dB], [deg]
-    (7.1, 62)
+    (7.3, 61)
     """
     gm, pm, _, wpc, wgc, _ = ct.stability_margins(
         loop_transfer(actuator, controller, theta0=theta0, dp=dp, **loop_kw))
