@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -207,6 +208,15 @@ class RampReference(Reference):
         return np.where((t >= self.t_start) & (t < self.t_end), self.rate, 0.0)
 
 
+def _sin_cos_where(ph, on):
+    """(sin ph, cos ph) where ``on``, 0 elsewhere: a sine that has not started yet costs
+    no transcendental evaluations (the values where ``on`` are numpy's own)."""
+    ph = np.asarray(ph, dtype=float)
+    sin = np.sin(ph, out=np.zeros_like(ph), where=on)
+    cos = np.cos(ph, out=np.zeros_like(ph), where=on)
+    return sin, cos
+
+
 @dataclass(frozen=True)
 class SineReference(Reference):
     """θ_ref = offset + amplitude·sin(2π·frequency·(t − t_start)) for t >= t_start, offset before.
@@ -253,17 +263,17 @@ class SineReference(Reference):
 
     def value(self, t):
         ph, on = self._phase(t)
-        return self.offset + np.where(on, self.amplitude * np.sin(ph), 0.0)
+        return self.offset + np.where(on, self.amplitude * _sin_cos_where(ph, on)[0], 0.0)
 
     def velocity(self, t):
         ph, on = self._phase(t)
         w = 2.0 * math.pi * self.frequency
-        return np.where(on, self.amplitude * w * np.cos(ph), 0.0)
+        return np.where(on, self.amplitude * w * _sin_cos_where(ph, on)[1], 0.0)
 
     def acceleration(self, t):
         ph, on = self._phase(t)
         w = 2.0 * math.pi * self.frequency
-        return np.where(on, -self.amplitude * w * w * np.sin(ph), 0.0)
+        return np.where(on, -self.amplitude * w * w * _sin_cos_where(ph, on)[0], 0.0)
 
 
 @dataclass(frozen=True)
@@ -320,35 +330,37 @@ class StepThenSineReference(Reference):
         ):
             object.__setattr__(self, name, val)
 
+    @cached_property
     def _parts(self):
+        # built once per reference: the validated step and sine it is made of
         return (
             StepReference(self.final, self.initial, self.t_step),
             SineReference(0.0, self.amplitude, self.frequency, self.t_sine),
         )
 
     def value(self, t):
-        step, sine = self._parts()
+        step, sine = self._parts
         return step.value(t) + sine.value(t)
 
     def velocity(self, t):
-        return self._parts()[1].velocity(t)
+        return self._parts[1].velocity(t)
 
     def acceleration(self, t):
-        return self._parts()[1].acceleration(t)
+        return self._parts[1].acceleration(t)
 
     def sample(self, t):
         """Value, velocity and acceleration at ``t`` (see :meth:`Reference.sample`), with
         the sine's phase and sine evaluated once for all three (the same numbers)."""
         t = np.asarray(t, dtype=float)
-        step, sine = self._parts()
+        step, sine = self._parts
         ph, on = sine._phase(t)
-        sin = np.sin(ph)
+        sin, cos = _sin_cos_where(ph, on)
         w = 2.0 * math.pi * self.frequency
         a = self.amplitude
         value = step.value(t) + (0.0 + np.where(on, a * sin, 0.0))
         return (
             np.asarray(value, dtype=float) + 0.0 * t,
-            np.where(on, a * w * np.cos(ph), 0.0) + 0.0 * t,
+            np.where(on, a * w * cos, 0.0) + 0.0 * t,
             np.where(on, -a * w * w * sin, 0.0) + 0.0 * t,
         )
 

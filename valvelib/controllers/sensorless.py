@@ -247,6 +247,7 @@ FLOW_CONTROLLER_PARAMETERS = Block("SensorlessFlowController parameters", fields
     a_alpha     1           pole of the A estimate exp(−Ts/T_head)
     rate        %           largest opening change per sample
     cv_rate     1           largest change of ln Cv per sample
+    cv_ratio    1           exp(cv_rate), the largest ratio of Cv per sample
     f_alpha     1           pole of the acceleration filter exp(−Ts/T_f)
     tf          s           time constant T_f of the acceleration filter
     tc          s           closed-loop time constant T_c of the flow (inertance identified)
@@ -305,7 +306,7 @@ FLOW_CONTROLLER_MEMORY = Block("SensorlessFlowController memory", [*FLOW_COMMON_
 
 
 # --------------------------------------------------------------------------- kernels
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _check_meter(value, last, count, c):
     """Return (bits, new_count) for one pressure reading."""
     if not math.isfinite(value):
@@ -319,7 +320,7 @@ def _check_meter(value, last, count, c):
     return bits, count
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _row_at(tab, row, x):
     """Row ``row`` of the controller's table at opening x, linear between its nodes: row 3
     the model's stated 1-σ relative uncertainty [-], row 4 the F_L of the choked limit (the
@@ -342,9 +343,10 @@ def _row_at(tab, row, x):
 
 
 @njit(cache=True)
-def _column_estimates(dp, x_meas, dpf, q_ref, c, m, tab):
-    """Update the law's flow estimate, the column's acceleration, A and the inertance."""
-    q_inst = eq4_flow(table_value(tab, x_meas), dp, c.sg)          # Eq. 4 this sample
+def _column_estimates(dp, cv_meas, dpf, q_ref, c, m):
+    """Update the law's flow estimate, the column's acceleration, A and the inertance
+    (``cv_meas``: the fitted Cv at the measured opening [US Cv])."""
+    q_inst = eq4_flow(cv_meas, dp, c.sg)          # Eq. 4 this sample
     first = m.qc == 0.0 and m.qc_lp == 0.0
     if first:
         m.qc = q_inst
@@ -399,8 +401,9 @@ def _column_estimates(dp, x_meas, dpf, q_ref, c, m, tab):
 
 
 @njit(cache=True)
-def _command(q_ref, p1, p2, dp, dpf, x_meas, c, m, tab):
-    """The opening reference from the column's law; returns the flag bits it raises."""
+def _command(q_ref, p1, p2, dp, dpf, x_meas, fl_meas, c, m, tab):
+    """The opening reference from the column's law; returns the flag bits it raises
+    (``fl_meas``: the F_L of the choked limit at the measured opening ``x_meas`` [-])."""
     n_tab = tab.shape[1]
     cv_lo = tab[1, 0]
     cv_hi = tab[1, n_tab - 1]
@@ -428,7 +431,7 @@ def _command(q_ref, p1, p2, dp, dpf, x_meas, c, m, tab):
     # Eq. 4 validity in the transient: the valve never takes more than choke_frac of the
     # choked Δp (unless the set point itself needs more), and never closes further while
     # a meter is near an end of its span (surge)
-    ceiling = c.choke_frac * choke_dp(p1 + c.patm, c.pv_ff, _row_at(tab, 4, x_meas))
+    ceiling = c.choke_frac * choke_dp(p1 + c.patm, c.pv_ff, fl_meas)
     # p1 at the set point, from the downstream system curve: p2* + Δp*
     p1_ss = c.p_back + c.k_down * q_ref * q_ref + dp_pred if c.k_down > 0.0 else p1
     if dp_pred >= c.choke_frac * choke_dp(p1_ss + c.patm, c.pv_ff, _row_at(tab, 4, m.x_target)):
@@ -442,19 +445,22 @@ def _command(q_ref, p1, p2, dp, dpf, x_meas, c, m, tab):
         cv_cmd = min(max(cv_cmd, cv_ss / c.cv_exc), cv_ss * c.cv_exc)
     if math.isfinite(ceiling):
         cv_floor = qc / eq4_flow(1.0, ceiling, c.sg)
-        if cv_cmd > cv_floor * math.exp(-m.guard_trim):
+        trim = math.exp(-m.guard_trim)
+        if cv_cmd > cv_floor * trim:
             m.guard_trim = 0.0
+            trim = 1.0
         elif abs(x_meas - m.opening) < 0.5:
             # at the limit the disk lags its reference (a fraction of a percent, yet near
             # closed that is several percent of Cv): once it has caught up with it, trim
             # the floor on the measured Δp
             m.guard_trim += c.guard_gain * 0.5 * math.log(max(ceiling, 1.0) / max(dp, 1.0))
             m.guard_trim = min(max(m.guard_trim, 0.0), 0.1)
-        cv_cmd = max(cv_cmd, cv_floor * math.exp(-m.guard_trim))
+            trim = math.exp(-m.guard_trim)
+        cv_cmd = max(cv_cmd, cv_floor * trim)
     # rate limits: relative Cv [1/s] (before the one inversion), then opening [%/s]
     x_now = m.opening
     cv_now = max(table_value(tab, x_now), 1e-9)
-    ratio = math.exp(c.cv_rate)
+    ratio = c.cv_ratio
     cv_cmd = min(max(cv_cmd, cv_now / ratio), cv_now * ratio)
     x_cmd = table_inverse(tab, min(max(cv_cmd, cv_lo), cv_hi))
     m.opening = min(max(x_cmd, x_now - c.rate), x_now + c.rate)
@@ -528,7 +534,8 @@ def _sensorless_step(q_ref, p1, p2, theta_m, fp, fm, tab):
         if valid & (EQ4_REVERSE_FLOW | EQ4_DP_LOW):
             bits |= _B_REV if valid & EQ4_REVERSE_FLOW else _B_DPLOW
             hold = True
-        qhat = eq4_flow(table_value(tab, x_meas), dpf, c.sg)          # Eq. 4
+        cv_meas = table_value(tab, x_meas)
+        qhat = eq4_flow(cv_meas, dpf, c.sg)          # Eq. 4
         m.qhat = qhat
         if m.qhat_slow == 0.0:
             m.qhat_slow = qhat
@@ -555,9 +562,9 @@ def _sensorless_step(q_ref, p1, p2, theta_m, fp, fm, tab):
                         hold = True
                 else:
                     m.drift_cnt = 0.0
-        _column_estimates(dp, x_meas, dpf, q_ref, c, m, tab)
+        _column_estimates(dp, cv_meas, dpf, q_ref, c, m)
         if not hold:
-            bits |= _command(q_ref, p1, p2, dp, dpf, x_meas, c, m, tab)
+            bits |= _command(q_ref, p1, p2, dp, dpf, x_meas, fl, c, m, tab)
             # the opening counts as valid unless the drift residual is already suspicious
             if not (c.k_down > 0.0 and abs(m.residual) > 0.5 * m.drift_limit):
                 m.open_valid = m.opening
@@ -857,7 +864,7 @@ class SensorlessFlowController(FlowController):
             pv_ff=critical_pressure_ratio(self.vapour_pressure, WATER_PC) * self.vapour_pressure,
             fl=self.fl, b_sys=self.system_slope,
             a_alpha=math.exp(-ts / self.head_filter_time), rate=self.max_opening_rate * ts,
-            cv_rate=self.max_cv_rate * ts,
+            cv_rate=self.max_cv_rate * ts, cv_ratio=math.exp(self.max_cv_rate * ts),
             f_alpha=math.exp(-ts / self.acceleration_filter_time),
             tf=self.acceleration_filter_time, tc=self.closed_loop_time,
             tc_prior=max(self.prior_closed_loop_time, self.closed_loop_time),

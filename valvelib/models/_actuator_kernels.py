@@ -65,7 +65,7 @@ def actuator_rhs(x, tau_cmd, dp, plant):
     return dx
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def actuator_friction(x, dp, plant, scratch):
     """Friction torque F [N·m] at the state ``x`` (the friction model's rates kernel).
 
@@ -78,7 +78,7 @@ def actuator_friction(x, dp, plant, scratch):
     return friction_rates(x[2:n - 1], fp, x[0], x[1], dp, scratch[:n - 3])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def actuator_advance(x, tau_cmd, dp, h, n_sub, plant):
     """Advance ``x`` IN PLACE by ``n_sub`` substeps of ``h`` with the command held.
 

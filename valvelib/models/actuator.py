@@ -97,7 +97,7 @@ _W_STOP = 2.0 * math.pi * 500.0
 # Kernels that do not depend on the friction model (the template
 # valvelib.models._actuator_kernels holds the equations of motion).
 # ---------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hydro_torque(theta, dp, ap, ct_table):
     """Hydrodynamic torque of the water on the disk, T_h = C_t(θ)·d³·|Δp| [N·m].
 
@@ -128,7 +128,7 @@ def hydro_torque(theta, dp, ap, ct_table):
     return table_value(ct_table, theta) * d * d * d * abs(dp)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stop_torque(theta, omega, ap):
     """Torque of the end stops on the disk (positive = towards closed) [N·m].
 
@@ -165,7 +165,7 @@ def stop_torque(theta, omega, ap):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def drive_saturation(tau_cmd, ap):
     """The drive's torque set point: ``tau_cmd`` clipped to ±torque_limit [N·m].
 

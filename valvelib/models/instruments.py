@@ -389,7 +389,7 @@ ANGLE_SENSOR_PARAMETERS = Block("AngleSensor parameters", fields("""
 """))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sensor_measure(theta, sp, noise, fault):
     """Encoder reading of the disk angle: θ + σ·noise, quantized to the resolution.
 

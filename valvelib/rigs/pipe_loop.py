@@ -85,6 +85,9 @@ __all__ = [
     "valve_law_dp",
     "loop_state",
     "hydraulic_step",
+    "column_terms",
+    "loop_state_at",
+    "hydraulic_step_at",
 ]
 
 #: Parameter record of the loop's kernels (``PipeLoop.params()``).
@@ -111,7 +114,7 @@ _CHOKE_EXPONENT = 20.0
 
 
 # --------------------------------------------------------------------------- kernels
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def true_cv(opening, r, tab):
     """True Cv of the rig's valve at ``opening`` [%]: cv_scale · characteristic [US Cv].
 
@@ -121,7 +124,7 @@ def true_cv(opening, r, tab):
     return r[0].cv_scale * table_value(tab, x)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def valve_law_dp(q, cv, fl, p1_abs, r):
     """Pressure drop across the valve at flow q [Pa]: Eq. 1 as the valve's law, choked beyond IEC.
 
@@ -139,13 +142,16 @@ def valve_law_dp(q, cv, fl, p1_abs, r):
     return dp if q >= 0.0 else -dp
 
 
-@njit(cache=True)
-def _loop_terms(q, cv, fl, speed, r):
-    """(f, p1, p2, dp_valve, p1_abs_static, df/dq) of the loop at flow q (see loop_state)."""
+@njit(cache=True, inline="always")
+def column_terms(q, speed, r):
+    """(pump rise, upstream pipe loss, downstream pipe loss) [Pa] at flow q [m³/s] and
+    relative pump speed ``speed`` [-]: the loop's terms that do not depend on the valve.
+
+    One evaluation serves :func:`loop_state_at` and :func:`hydraulic_step_at` of the same
+    flow (the engines' period: the tap pressures, then the column's step).
+    """
     c = r[0]
     area = 0.25 * math.pi * c.d ** 2
-    m_u = c.rho * c.lu / area
-    m_d = c.rho * c.ld / area
     rise = pump_dp(q, speed, c.h0, c.kp, c.rho)
     # both pipe sections share diameter, velocity and so the friction factor
     d = c.d
@@ -154,6 +160,18 @@ def _loop_terms(q, cv, fl, speed, r):
     dyn = 0.5 * c.rho * v * abs(v)
     loss_u = (fric * c.lu / d + c.ku) * dyn
     loss_d = (fric * c.ld / d + c.kd) * dyn
+    return rise, loss_u, loss_d
+
+
+@njit(cache=True, inline="always")
+def _loop_terms(q, cv, fl, column, r):
+    """(f, p1, p2, dp_valve, p1_abs_static, df/dq) of the loop at flow q with its
+    :func:`column_terms` ``column`` (see loop_state)."""
+    c = r[0]
+    area = 0.25 * math.pi * c.d ** 2
+    m_u = c.rho * c.lu / area
+    m_d = c.rho * c.ld / area
+    rise, loss_u, loss_d = column
     p1_static = c.pstatic + rise - loss_u
     dpv = valve_law_dp(q, cv, fl, p1_static + c.patm, r)
     f = rise - loss_u - dpv - loss_d - c.lift
@@ -169,6 +187,13 @@ def _loop_terms(q, cv, fl, speed, r):
     return f, p1, p2, dpv, p1_static + c.patm, slope
 
 
+@njit(cache=True, inline="always")
+def loop_state_at(q, cv, fl, column, r):
+    """:func:`loop_state` with the loop's :func:`column_terms` at q given."""
+    f, p1, p2, dpv, p1a, _ = _loop_terms(q, cv, fl, column, r)
+    return f, p1, p2, dpv, p1a
+
+
 @njit(cache=True)
 def loop_state(q, cv, fl, speed, r):
     """Instantaneous state of the loop at flow q, the valve at ``cv`` and ``fl`` (its Cv
@@ -182,8 +207,17 @@ def loop_state(q, cv, fl, speed, r):
         the absolute upstream pressure without the inertial term, used for the
         choked limit [Pa].
     """
-    f, p1, p2, dpv, p1a, _ = _loop_terms(q, cv, fl, speed, r)
-    return f, p1, p2, dpv, p1a
+    return loop_state_at(q, cv, fl, column_terms(q, speed, r), r)
+
+
+@njit(cache=True, inline="always")
+def hydraulic_step_at(q, cv, fl, column, h, r):
+    """:func:`hydraulic_step` with the loop's :func:`column_terms` at q given."""
+    c = r[0]
+    area = 0.25 * math.pi * c.d ** 2
+    m = c.rho * (c.lu + c.ld) / area
+    f0, _, _, _, _, dfdq = _loop_terms(q, cv, fl, column, r)
+    return q + h * f0 / (m - h * dfdq)
 
 
 @njit(cache=True)
@@ -195,11 +229,7 @@ def hydraulic_step(q, cv, fl, speed, h, r):
     loop's monotone resistance, also with the valve nearly shut where the column's time
     constant falls to milliseconds. Returns the new flow [m³/s].
     """
-    c = r[0]
-    area = 0.25 * math.pi * c.d ** 2
-    m = c.rho * (c.lu + c.ld) / area
-    f0, _, _, _, _, dfdq = _loop_terms(q, cv, fl, speed, r)
-    return q + h * f0 / (m - h * dfdq)
+    return hydraulic_step_at(q, cv, fl, column_terms(q, speed, r), h, r)
 
 
 # --------------------------------------------------------------------------- public face

@@ -16,12 +16,13 @@ import numpy as np
 from numba import njit
 
 from valvelib.controllers.flow import mask_readings
+from valvelib.core.borrow import borrowed, keep_alive
 from valvelib.core.kernels import Slot
 from valvelib.core.tables import table_value
 from valvelib.models.cv import choke_dp, eq4_flow
 from valvelib.models.instruments import reading
 from valvelib.models.travel import opening_of_angle
-from valvelib.rigs.pipe_loop import hydraulic_step, loop_state, true_cv
+from valvelib.rigs.pipe_loop import column_terms, hydraulic_step_at, loop_state_at, true_cv
 
 position_period = Slot("position_period", "position_loop_period of the position-loop kernels")
 flow_update = Slot("flow_update", "FlowController.update: (q_ref, readings, p, m, tab) -> θ_ref")
@@ -38,7 +39,7 @@ def instrument_read(y, noise, ip):
                    c.span_lo, c.span_hi)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def apply_faults(value, meter, t, faults, frozen):
     """Apply the meter faults scheduled for ``meter`` (0 = p1, 1 = p2, 2 = the flow meter) at
     time t; frozen[i] keeps freeze values."""
@@ -130,18 +131,30 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
     """
     n = setpoint.size
     h = ts / n_sub
-    x = x0
+    # borrowed views: the loop computes on them without numba's atomic reference counts
+    rig_tab, rig_fl, pos_p, sens_p = (borrowed(rig_tab), borrowed(rig_fl), borrowed(pos_p),
+                                      borrowed(sens_p))
+    plant = (borrowed(plant[0]), borrowed(plant[1]), borrowed(plant[2]))
+    fc_p, fc_tab = borrowed(fc_p), borrowed(fc_tab)
+    fc_use, pred_p = borrowed(fc_use), borrowed(pred_p)
+    m1_p, m2_p, mf_p = borrowed(m1_p), borrowed(m2_p), borrowed(mf_p)
+    setpoint, speed, supply = borrowed(setpoint), borrowed(speed), borrowed(supply)
+    faults, cm, fm, rd = borrowed(faults), borrowed(cm), borrowed(fm), borrowed(rd)
+    out, xlog, mlog, fmlog = borrowed(out), borrowed(xlog), borrowed(mlog), borrowed(fmlog)
+    x = borrowed(x0)
     q = q0
     pred = pred_p[0]
     # the supply pressure moves the suction tank's pressure against the return tank's:
     # p_s + δ and a return lift − δ (the kernels of the loop read both from the record)
-    rig_p = rig_p.copy()
+    rig_mem = rig_p.copy()
+    rig_p = borrowed(rig_mem)
     rig = rig_p[0]
     p_static = rig.pstatic
     lift = rig.lift
     theta_ref = x[0]
     y_last = x[0]
-    frozen = np.full(faults.shape[0], math.nan)
+    frozen_mem = np.full(faults.shape[0], math.nan)
+    frozen = borrowed(frozen_mem)
     p1m = math.nan
     p2m = math.nan
     # the flow meter's output: a reading every mf_every periods through the transmitter's
@@ -170,7 +183,10 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
         s_k = speed[k]
         rig.pstatic = p_static + supply[k]
         rig.lift = lift - supply[k]
-        f, p1t, p2t, dpv, p1abs = loop_state(q, cv, fl, s_k, rig_p)
+        # the pump's and the pipes' terms at this period's flow serve both the tap
+        # pressures and the column's step
+        column = column_terms(q, s_k, rig_p)
+        f, p1t, p2t, dpv, p1abs = loop_state_at(q, cv, fl, column, rig_p)
         choked = dpv > choke_dp(p1abs, rig.pv_ff, fl)
         # 1. pressure meters (1 kHz = every period)
         p1m = apply_faults(instrument_read(p1t, rng.standard_normal(), m1_p), 0, t, faults, frozen)
@@ -247,7 +263,9 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
         x_open = opening_of_angle(x[0])
         cv_end = true_cv(x_open, rig_p, rig_tab)
         fl_end = table_value(rig_fl, x_open)
-        q = hydraulic_step(q, 0.5 * (cv + cv_end), 0.5 * (fl + fl_end), s_k, ts, rig_p)
+        q = hydraulic_step_at(q, 0.5 * (cv + cv_end), 0.5 * (fl + fl_end), column, ts, rig_p)
         cv = cv_end
         fl = fl_end
+    keep_alive(rig_mem)
+    keep_alive(frozen_mem)
     return row

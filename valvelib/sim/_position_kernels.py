@@ -16,6 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
+from valvelib.core.borrow import borrowed, keep_alive
 from valvelib.core.kernels import Slot
 from valvelib.models.instruments import sensor_measure
 
@@ -24,7 +25,7 @@ plant_friction = Slot("plant_friction", "actuator_friction of the plant's kernel
 controller_update = Slot("controller_update", "PositionController.update")
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def position_loop_period(x, cm, cp, sp, plant, r, rd, rdd, dp, noise, fault, n_sub, h):
     """Advance the position loop by ONE control period (the engines' building block).
 
@@ -83,7 +84,17 @@ def run_position_loop(x, cm, cp, sp, plant, r, rd, rdd, dp, noise, fault, n_sub,
     record (command, reading, friction torque, error), ``mlog[k]`` the controller's memory
     record after its update.
     """
-    scratch = np.empty(x.size)
+    # borrowed views: the loop computes on them without numba's atomic reference counts
+    scratch_mem = np.empty(x.size)
+    scratch = borrowed(scratch_mem)
+    x = borrowed(x)
+    cm = borrowed(cm)
+    cp = borrowed(cp)
+    sp = borrowed(sp)
+    plant = (borrowed(plant[0]), borrowed(plant[1]), borrowed(plant[2]))
+    r, rd, rdd, dp = borrowed(r), borrowed(rd), borrowed(rdd), borrowed(dp)
+    noise, fault = borrowed(noise), borrowed(fault)
+    xlog, log, mlog = borrowed(xlog), borrowed(log), borrowed(mlog)
     for k in range(r.size):
         xlog[k, :] = x
         rec = log[k]
@@ -95,3 +106,4 @@ def run_position_loop(x, cm, cp, sp, plant, r, rd, rdd, dp, noise, fault, n_sub,
         rec.y = y
         rec.e = y - r[k] if math.isfinite(y) else math.nan
         mlog[k] = cm[0]
+    keep_alive(scratch_mem)

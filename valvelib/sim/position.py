@@ -418,7 +418,9 @@ def simulate(
     r, rd, rdd = sample_reference(reference, t)
     dpa = _sample_dp(dp, t)
     fault = _dropout_mask(sensor_dropouts, t)
-    noise = np.random.default_rng(seed).standard_normal(n)
+    # an encoder without noise reads no draws (its reading is the same for any draw)
+    noise = (np.random.default_rng(seed).standard_normal(n) if sensor.noise_std > 0.0
+             else np.zeros(n))
     if theta0 is None:
         theta0 = float(np.clip(r[0], actuator.theta_min, actuator.theta_max))
     theta0 = float(check_finite(theta0, "theta0"))
