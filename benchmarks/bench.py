@@ -108,8 +108,8 @@ SUBSTEP_LADDER = (1, 2, 3, 4, 5, 6, 8, 10, 20)
 #: The figures ``make bench`` is judged by and their goals: real time [1] and ratio to
 #: python-control's fastest accurate solver [1] at least, Monte Carlo wall time [s] and
 #: recording overhead [%] at most.
-GOALS = {"realtime_factor": (">=", 2000.0), "speedup_vs_python_control": (">=", 150.0),
-         "montecarlo_1000x10s_wall_s": ("<=", 4.0), "recording_overhead_pct": ("<=", 10.0),
+GOALS = {"realtime_factor": (">=", 5000.0), "speedup_vs_python_control": (">=", 300.0),
+         "montecarlo_1000x10s_wall_s": ("<=", 3.0), "recording_overhead_pct": ("<=", 10.0),
          "soft_meter_rows_per_s_end_to_end": (">=", 1e6), "soft_meter_vs_pandas": (">=", 1.8),
          "soft_meter_peak_rss_mib": ("<=", 400.0),
          "explorer_position_update_ms": ("<=", 100.0), "explorer_flow_update_ms": ("<=", 100.0),

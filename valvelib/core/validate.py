@@ -244,6 +244,11 @@ def as_output(value):
 
 def check_finite(value, name: str) -> np.ndarray:
     """Raise ``ValueError`` unless every element of ``value`` is finite."""
+    if type(value) is float or type(value) is np.float64:
+        # a float scalar (a dataclass field, a perturbed parameter): checked without numpy
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be finite (got a NaN or infinite value)")
+        return np.array(float(value))
     arr = as_float_array(value, name)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite (got a NaN or infinite value)")
@@ -253,7 +258,7 @@ def check_finite(value, name: str) -> np.ndarray:
 def check_positive(value, name: str, unit: str = "") -> np.ndarray:
     """Raise ``ValueError`` unless every element is finite and > 0."""
     arr = check_finite(value, name)
-    if np.any(arr <= 0):
+    if (float(arr) <= 0) if arr.ndim == 0 else np.any(arr <= 0):
         raise ValueError(f"{name} must be > 0{' ' + unit if unit else ''} (valid range (0, inf))")
     return arr
 
@@ -261,7 +266,7 @@ def check_positive(value, name: str, unit: str = "") -> np.ndarray:
 def check_nonnegative(value, name: str, unit: str = "") -> np.ndarray:
     """Raise ``ValueError`` unless every element is finite and >= 0."""
     arr = check_finite(value, name)
-    if np.any(arr < 0):
+    if (float(arr) < 0) if arr.ndim == 0 else np.any(arr < 0):
         raise ValueError(f"{name} must be >= 0{' ' + unit if unit else ''} (valid range [0, inf))")
     return arr
 
