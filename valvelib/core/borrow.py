@@ -8,10 +8,10 @@ removed). :func:`borrowed` returns a view of an array without a meminfo, which n
 reference counting skips; an engine makes borrowed views of its arrays once, before its
 loop, and computes on them only.
 
-A borrowed view must not outlive the memory it views. An engine's arguments outlive it
-(its caller holds them); an array the engine allocates itself must be passed to
-:func:`keep_alive` after the loop, else numba may free it after its last use, the
-``borrowed`` call.
+A borrowed view must not outlive the memory it views, so it is never returned nor
+stored. An engine's arguments outlive it (its caller holds them); an array the engine
+allocates itself must be passed to :func:`keep_alive` after the loop, else numba may free
+it after its last use, the ``borrowed`` call.
 """
 
 from __future__ import annotations
