@@ -64,6 +64,7 @@ from ..analysis.loop_performance import disturbance_responses, startup_response,
 from ..controllers.flow import READINGS, check_flow_controller, decode_flags
 from ..core.blocks import Block, fields
 from ..core.kernels import specialise
+from ..core.memory import retain_freed_heap
 from ..core.plotting import figure
 from ..core.results import RunResult
 from ..core.validate import (
@@ -308,6 +309,7 @@ def prepare_flow_run(rig, controller, setpoint, duration, *, speed=1.0, supply=0
     actuator = as_plant(None).installed_actuator() if actuator is None else actuator
     pos = as_position_controller(position_controller)
     kernels = flow_kernels(actuator, pos, controller)
+    retain_freed_heap()  # the next run reuses this one's freed logs, without page faults
     sensor = getattr(pos, "angle_sensor", None) if angle_sensor is None else angle_sensor
     sensor = AngleSensor() if sensor is None else sensor
     ts = pos.Ts

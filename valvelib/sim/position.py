@@ -37,6 +37,7 @@ from ..controllers.position import PositionController
 from ..controllers.references import Reference, sample_reference
 from ..core.blocks import Block, fields
 from ..core.kernels import specialise
+from ..core.memory import retain_freed_heap
 from ..core.plotting import figure
 from ..core.results import RunResult
 from ..core.validate import check_finite, check_int_at_least, check_positive
@@ -409,6 +410,7 @@ def simulate(
     """
     kernels = loop_kernels(actuator, controller)
     duration = float(check_positive(duration, "duration", "[s]"))
+    retain_freed_heap()  # the next run reuses this one's freed logs, without page faults
     n_sub = check_int_at_least(n_sub, "n_sub", 1)
     seed = check_int_at_least(seed, "seed", 0)
     sensor = controller.angle_sensor if angle_sensor is None else angle_sensor
