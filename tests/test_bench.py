@@ -112,7 +112,7 @@ def test_command_line_writes_the_report_keys(tmp_path, monkeypatch, capsys):
     assert rc == 0
     report = json.loads(out.read_text())
     for key in ("valvelib_wall_s", "python_control_best_wall_s", "speedup_vs_python_control",
-                "realtime_factor", "montecarlo_1000x10s_wall_s", "recording_overhead_pct",
+                "realtime_factor", "montecarlo_1000x10s_wall_s", "recording_vs_rerun_floor",
                 "soft_meter_rows_per_s_end_to_end", "soft_meter_vs_pandas", "machine",
                 "methods", "explorer_position_update_ms", "explorer_flow_update_ms"):
         assert key in report, key
