@@ -16,6 +16,7 @@ from valvelib.report import rerun as rec_mod
 from valvelib.report.rerun import blueprint as rec_blueprint
 from valvelib.report.rerun import style as rec_style
 from valvelib.report.rerun import viewer as rec_viewer
+from valvelib.report.rerun import write as rec_write
 from valvelib.sim.commissioning import commissioned_actuator
 
 #: The nominal model the controllers are built on: the commissioned paper valve.
@@ -358,14 +359,77 @@ def test_nan_signal_entity_is_in_its_plot(tmp_path):
     assert {"/pressure/pressures", "/pressure/p1"} <= set(view.contents)
 
 
-def test_blueprint_sent_without_the_cached_chunks_is_still_in_the_file(tmp_path, result,
-                                                                      monkeypatch):
-    def broken(*args):
-        raise AttributeError("no such internal")
+def broken_internal(*args):
+    raise AttributeError("no such internal")
 
-    monkeypatch.setattr(rec_blueprint, "_blueprint_chunks", broken)
+
+def blueprint_views(path):
+    """The class of every view of the file's blueprint (``TimeSeries``, ``TextLog`` ...)."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(path)
+    (store,) = reader.blueprints()
+    views = []
+    for chunk in reader.stream(store=store):
+        batch = chunk.to_record_batch()
+        if "ViewBlueprint:class_identifier" in batch.schema.names:
+            views += [v[0] for v in batch.column("ViewBlueprint:class_identifier").to_pylist()]
+    return sorted(views)
+
+
+def test_blueprint_sent_without_the_cached_messages_is_still_in_the_file(tmp_path, result,
+                                                                        monkeypatch):
+    monkeypatch.setattr(rec_blueprint, "_blueprint_messages", broken_internal)
+    path = vl.record_run(result, tmp_path / "fallback.rrd")
+    assert vl.read_recording(path)["blueprints"] == 1
+    assert blueprint_views(path) == blueprint_views(vl.record_run(result, tmp_path / "a.rrd"))
+
+
+def test_styles_sent_without_the_cached_chunks_are_still_in_the_file(tmp_path, result,
+                                                                    monkeypatch):
+    monkeypatch.setattr(rec_write, "_style_chunks", broken_internal)
     back = vl.read_recording(vl.record_run(result, tmp_path / "fallback.rrd"))
-    assert back["blueprints"] == 1
+    assert back["names"] == vl.read_recording(vl.record_run(result, tmp_path / "a.rrd"))["names"]
+    assert back["units"]["position/theta"] == "rad"
+
+
+def test_two_files_of_one_layout_carry_the_same_blueprint(tmp_path, result):
+    from rerun.chunk import RrdReader
+
+    a, b = (vl.record_run(result, tmp_path / f"{n}.rrd") for n in "ab")
+    assert RrdReader(a).blueprints()[0].recording_id == RrdReader(b).blueprints()[0].recording_id
+
+
+def test_no_chunk_of_the_file_has_a_wall_clock_timeline(recorded):
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(recorded)
+    for store in reader.recordings() + reader.blueprints():
+        for chunk in reader.stream(store=store):
+            assert "log_time" not in chunk.timeline_names, chunk.entity_path
+
+
+def test_a_run_failing_after_its_result_gets_one_blueprint_with_the_fault_log(tmp_path):
+    r = make_result()
+    r.flags.clear()  # no flags: the run's own layout has no fault log
+    path = tmp_path / "late.rrd"
+    with pytest.raises(KeyError):
+        with vl.Recording(path, scenario="late") as rec:
+            rec.log_result(r)
+            raise KeyError("post-processing")
+    assert vl.read_recording(path)["blueprints"] == 1
+    assert "TextLog" in blueprint_views(path)
+    assert "TextLog" not in blueprint_views(vl.record_run(r, tmp_path / "fine.rrd"))
+
+
+def test_params_document_turns_nan_into_null_and_arrays_into_lists(tmp_path):
+    r = RunResult(time=np.linspace(0.0, 1.0, 11), scenario="odd",
+                  params={"seed": np.int64(3), "gain": float("nan"),
+                          "table": np.array([1.0, np.nan]), "nested": [{"b": 1, "a": 2}]})
+    r.add_signal("position/theta", np.zeros(11), "rad")
+    params = vl.read_recording(vl.record_run(r, tmp_path / "odd.rrd"))["params"]
+    assert params["seed"] == 3 and params["gain"] is None
+    assert params["table"] == [1.0, None] and params["nested"] == [{"a": 2, "b": 1}]
 
 
 # -------------------------------------------------------------------------- failure safety

@@ -3,15 +3,13 @@
 :class:`Layout` is what a run's file holds and how it is shown (its entities, their
 columns, its plots); :func:`blueprint_spec` describes the blueprint as hashable nested
 tuples, :func:`blueprint_from_spec` builds the ``rerun.blueprint.Blueprint``, and
-:func:`send_blueprint` sends it to a recording (its chunks made once per layout and
-process). :func:`default_blueprint` is the public entry point.
+:func:`encode_recording` encodes a recording with it at the start (its messages made once
+per layout and process). :func:`default_blueprint` is the public entry point.
 """
 
 from __future__ import annotations
 
 import functools
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
@@ -30,7 +28,7 @@ from .style import (
 )
 
 __all__ = ["Layout", "default_blueprint", "blueprint_spec", "blueprint_from_spec",
-           "send_blueprint", "spec_for", "blueprint_for"]
+           "encode_recording", "spec_for", "blueprint_for"]
 
 
 def blueprint_spec(plots, entity_of, flags, *, units, series=None, raised=None,
@@ -98,61 +96,67 @@ def blueprint_from_spec(spec):
     )
 
 
-@functools.lru_cache(maxsize=64)
-def _blueprint_chunks(application_id: str, spec: tuple):
-    """The blueprint of ``spec`` as a loaded ``rerun.chunk.ChunkStore`` (built once).
-
-    Building a blueprint logs every view and container one by one (a few ms for a flow
-    run); the chunks of one layout are the same for every file, so they are made once
-    and sent again.
-    """
-    from rerun.blueprint.api import create_in_memory_blueprint
-    from rerun.chunk import RrdReader
-
-    raw = create_in_memory_blueprint(application_id=application_id,
-                                     blueprint=blueprint_from_spec(spec)).storage
-    with tempfile.TemporaryDirectory(prefix="valvelib-bp-") as tmp:
-        path = Path(tmp) / "layout.rbl"
-        path.write_bytes(raw.drain_as_bytes())
-        reader = RrdReader(path)
-        return reader.stream(store=reader.blueprints()[0]).collect()
+def _memory_stream(application_id: str, recording_id: str):
+    """A recording stream to memory with no wall-clock or tick timeline, and its sink."""
+    rr = import_rerun()
+    rec = rr.RecordingStream(application_id, recording_id=recording_id, send_properties=False,
+                             batcher_config=rr.ChunkBatcherConfig.NEVER())
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    return rec, rec.memory_recording()
 
 
 @functools.lru_cache(maxsize=16)
-def _blueprint_stream(application_id: str, spec: tuple):
-    """The blueprint stream of one layout, made once per process and sent to every file.
+def _blueprint_messages(application_id: str, spec: tuple):
+    """The blueprint of ``spec`` as rerun sends it to a recording, held in memory (made once).
 
-    Creating a stream and attaching its first sink waits for rerun's batcher (~3 ms); a
-    stream that exists takes a new memory sink in ~0.1 ms. Every file of one layout gets
-    the same blueprint store id, so the files of a run do not differ by it.
+    A stream of its own (the carrier, never written) receives, by rerun's
+    ``send_blueprint``, the blueprint store's info, its chunks (views, containers, panels;
+    logged without the wall-clock ``log_time`` timeline) and the command that makes it the
+    application's default blueprint; the carrier's own store info is dropped first. The
+    messages stay in the carrier's memory sink, so every file of one layout gets the same
+    blueprint (the same store id) without building it again. Returns ``(carrier, sink)``;
+    the carrier keeps the sink alive.
     """
     rr = import_rerun()
     import rerun_bindings as bindings
 
-    return rr.RecordingStream._from_native(bindings.new_blueprint(
+    stream = rr.RecordingStream._from_native(bindings.new_blueprint(
         application_id=application_id, make_default=False, make_thread_default=False,
         default_enabled=True))
+    stream.set_log_time_enabled(False)
+    stream.set_log_tick_enabled(False)
+    stream.set_time("blueprint", sequence=0)
+    blueprint_from_spec(spec)._log_to_stream(stream)
+    memory = stream.memory_recording()  # after the logging, as create_in_memory_blueprint does
+    carrier, sink = _memory_stream(application_id, f"{application_id}-blueprint")
+    carrier.flush()
+    sink.storage.drain_as_bytes()  # the carrier's own store info: not part of a file
+    bindings.send_blueprint(memory.storage, False, True, recording=carrier.to_native())
+    carrier.flush()
+    return carrier, sink
 
 
-def send_blueprint(rec, application_id: str, spec: tuple) -> None:
-    """Send the blueprint of ``spec`` to ``rec`` as its default (not active) blueprint.
+def encode_recording(rec, memory, application_id: str, spec: tuple | None) -> bytes:
+    """The ``.rrd`` bytes of the memory sink ``memory`` of ``rec``, the blueprint first.
 
-    rerun's ``send_blueprint`` takes a memory recording of a blueprint stream; the
-    layout's stream (:func:`_blueprint_stream`) gets a new one, filled with the cached
-    chunks of the layout. Should that path fail (a rerun whose internals differ), the
-    blueprint is built and sent the ordinary way.
+    With ``spec``, the file starts with the blueprint of ``spec`` as the application's
+    default (not active) blueprint: rerun encodes the layout's messages
+    (:func:`_blueprint_messages`, made once per layout) and the recording's in one stream
+    (``concat_as_bytes``), so the blueprint is sent once per file without being built or
+    copied again. Should that path fail (a rerun whose internals differ), the blueprint is
+    built and sent the ordinary way, after the data. Without ``spec``, the recording alone.
     """
-    rr = import_rerun()
-    try:
-        import rerun_bindings as bindings
-
-        chunks = _blueprint_chunks(application_id, spec)
-        stream = _blueprint_stream(application_id, spec)
-        memory = stream.memory_recording()
-        rr.send_chunks(chunks, recording=stream)
-        bindings.send_blueprint(memory.storage, False, True, recording=rec.to_native())
-    except (AttributeError, TypeError, ImportError, IndexError):
-        rec.send_blueprint(blueprint_from_spec(spec), make_active=False, make_default=True)
+    if spec is not None:
+        try:
+            _, sink = _blueprint_messages(application_id, spec)
+            rec.flush()
+            return sink.storage.concat_as_bytes(memory.storage)
+        except (AttributeError, TypeError, ImportError, IndexError):
+            rec.send_blueprint(blueprint_from_spec(spec), make_active=False,
+                               make_default=True)
+    rec.flush()
+    return memory.storage.drain_as_bytes()
 
 
 class Layout:

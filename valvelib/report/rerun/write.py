@@ -24,7 +24,7 @@ from ..._version import __version__
 from ...core.results import RunResult
 from ...core.validate import check_int_at_least, check_positive
 from ..outputs import ReportPath
-from .blueprint import Layout, send_blueprint, spec_for
+from .blueprint import Layout, _memory_stream, encode_recording, spec_for
 from .style import (
     FLAGS_ENTITY,
     LOG_ENTITY,
@@ -137,24 +137,80 @@ def _flag_events(time: np.ndarray, flags: dict):
     return times, [e[2] for e in events], [e[3] for e in events]
 
 
+def _numpy_item(obj):
+    """``default`` of the JSON encoder: numpy arrays and scalars as Python values."""
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(type(obj).__name__)
+
+
+#: The compiled JSON encoder for what holds no dict (NaN refused, numpy converted).
+_LEAF_JSON = json.JSONEncoder(allow_nan=False, default=_numpy_item, sort_keys=True)
+_JSON_CONSTANTS = {True: "true", False: "false", None: "null"}
+
+
+def _json_leaf(obj) -> str:
+    """One line of JSON for a value that holds no dict (NaN and infinities as null)."""
+    kind = type(obj)
+    if kind is float:
+        return float.__repr__(obj) if math.isfinite(obj) else "null"
+    if kind is int:
+        return int.__repr__(obj)
+    if kind is str:
+        return json.encoder.encode_basestring_ascii(obj)
+    if kind is bool or obj is None:
+        return _JSON_CONSTANTS[obj]
+    try:
+        return _LEAF_JSON.encode(obj)
+    except (TypeError, ValueError):  # NaN inside, or an object the encoder does not know
+        return json.dumps(_jsonable(obj))
+
+
+def _json_text(obj, pad: str = "") -> str:
+    """``obj`` as JSON text, the keys of every dict sorted and on a line each.
+
+    What holds no dict (a number, a string, a list of numbers) is one line
+    (:func:`_json_leaf`, the json module's compiled encoder); anything that encoder
+    refuses (NaN, an object it does not know) is converted by :func:`_jsonable` first
+    (NaN -> null).
+    """
+    if isinstance(obj, dict):
+        items = {str(k): v for k, v in obj.items()}
+        inner = pad + "  "
+        lines = [f"{inner}{json.encoder.encode_basestring_ascii(k)}: "
+                 f"{_json_text(items[k], inner)}" for k in sorted(items)]
+        return "{\n" + ",\n".join(lines) + f"\n{pad}}}" if lines else "{}"
+    if isinstance(obj, (list, tuple)) and dict in map(type, obj):
+        inner = pad + "  "
+        return "[\n" + ",\n".join(inner + _json_text(v, inner) for v in obj) + f"\n{pad}]"
+    return _json_leaf(obj)
+
+
 def _params_document(params: dict, scenario: str) -> tuple[dict, str]:
-    """The run's parameters as a JSON-able dict (with scenario and version) and markdown."""
-    data = _jsonable(dict(params))
+    """The top-level scalars of the run's parameters (with scenario and version) and the
+    markdown document of all of them (JSON)."""
+    data = {str(k): v for k, v in params.items()}
     data.setdefault("scenario", scenario)
     data.setdefault("valvelib_version", _valvelib_version())
-    text = json.dumps(data, indent=2, sort_keys=True)
+    scalars = {}
+    for k, v in data.items():
+        if not isinstance(v, (dict, list, tuple, np.ndarray)):
+            v = _jsonable(v)
+            if v is not None:
+                scalars[k] = v
     title = scenario or "ad hoc run"
-    return data, f"# Run parameters: {title}\n\n```json\n{text}\n```\n"
+    return scalars, f"# Run parameters: {title}\n\n```json\n{_json_text(data)}\n```\n"
 
 
 def _write_params(rec, params: dict, scenario: str) -> None:
     """Log the run's parameters once, as static AnyValues and a JSON TextDocument."""
     rr = import_rerun()
-    data, text = _params_document(params, scenario)
+    scalars, text = _params_document(params, scenario)
     # AnyValues for the top-level scalars (seed, scenario, version, Ts ...) and the
     # TextDocument for everything: a component per nested leaf costs ~0.5 ms each.
-    values = {k.replace(":", "_") or "_": v for k, v in sorted(data.items())
-              if isinstance(v, (bool, int, float, str))}
+    values = {k.replace(":", "_") or "_": v for k, v in sorted(scalars.items())}
     rec.log(
         "params",
         rr.AnyValues(**values),
@@ -174,6 +230,70 @@ def _entity_style(names: tuple, colors: tuple, signals: tuple, units: tuple,
                            interpolation_mode="StepAfter" if step else None,
                            visible_series=list(visible) if visible is not None else None)
     return [lines, rr.AnyValues(valvelib_signals=list(signals), valvelib_units=list(units))]
+
+
+def _styles(result: RunResult, layout: Layout) -> tuple:
+    """The static style of every entity of ``layout`` as hashable tuples.
+
+    ``(entity, legend names, colours, signal paths, units, step lines, visible series)``
+    for each scalar entity, then the flags' entity if the run has flags.
+    """
+    out = []
+    for i, (entity, members) in enumerate(layout.entities):
+        sigs = [result.signals[m] for m in members]
+        out.append((
+            entity,
+            tuple(series_name(m, s.unit, s.label) for m, s in zip(members, sigs, strict=True)),
+            tuple(color(m, i + j) for j, m in enumerate(members)),
+            tuple(members), tuple(s.unit for s in sigs), False, None))
+    flags = layout.flags
+    if flags:
+        raised = layout.raised or set()
+        out.append((
+            FLAGS_ENTITY, tuple(f"{f} [1 = active]" for f in flags),
+            tuple(PALETTE[(i + 3) % len(PALETTE)] for i in range(len(flags))),
+            tuple(f"faults/{f}" for f in flags), ("1",) * len(flags), True,
+            tuple(f in raised for f in flags) if raised else None))
+    return tuple(out)
+
+
+def _log_styles(rec, styles: tuple) -> None:
+    for entity, *style in styles:
+        rec.log(entity, *_entity_style(*style), static=True, strict=True)
+
+
+@functools.lru_cache(maxsize=64)
+def _style_chunks(styles: tuple):
+    """The static chunks of ``styles`` (:func:`_styles`) as a loaded ChunkStore.
+
+    Logging them costs ~0.1 ms an entity (the archetypes converted to Arrow each time);
+    they are the same for every run of one layout, so they are logged once to a memory
+    stream and its chunks sent again in one ``rr.send_chunks`` call.
+    """
+    from rerun.chunk import RrdReader
+
+    rec, memory = _memory_stream("valvelib", "styles")
+    try:
+        _log_styles(rec, styles)
+        rec.flush()
+        raw = memory.storage.drain_as_bytes()
+    finally:
+        rec.disconnect()
+    with tempfile.TemporaryDirectory(prefix="valvelib-styles-") as tmp:
+        path = Path(tmp) / "styles.rrd"
+        path.write_bytes(raw)
+        reader = RrdReader(path)
+        return reader.stream(store=reader.recordings()[0]).collect()
+
+
+def _send_styles(rec, styles: tuple) -> None:
+    """Send the static styles to ``rec``: the cached chunks, or logged one by one should
+    that path fail (a rerun whose chunk API differs)."""
+    rr = import_rerun()
+    try:
+        rr.send_chunks(_style_chunks(styles), recording=rec)
+    except (AttributeError, TypeError, ImportError, IndexError):
+        _log_styles(rec, styles)
 
 
 def scalar_column(rr, values):
@@ -204,35 +324,20 @@ def write_result(rec, result: RunResult, scenario: str, layout: Layout | None = 
     t = np.asarray(result.time, dtype=float)
     indexes = [rr.TimeColumn(SIM_TIMELINE, duration=_time_ns(t))]
     _write_params(rec, result.params, scenario)
-    count = 0
-    for i, (entity, members) in enumerate(layout.entities):
-        sigs = [result.signals[m] for m in members]
-        rec.log(entity, *_entity_style(
-            tuple(series_name(m, s.unit, s.label) for m, s in zip(members, sigs, strict=True)),
-            tuple(color(m, i + j) for j, m in enumerate(members)),
-            tuple(members), tuple(s.unit for s in sigs)), static=True, strict=True)
-        if t.size:
+    _send_styles(rec, _styles(result, layout))
+    flags = layout.flags
+    groups = list(layout.entities)
+    if flags:
+        groups.append((FLAGS_ENTITY, [f"faults/{f}" for f in flags]))
+    if t.size:
+        for entity, members in groups:
             if len(members) == 1:
                 column = scalar_column(rr, layout.series[members[0]])
             else:
                 column = rr.Scalars.columns(
                     scalars=np.column_stack([layout.series[m] for m in members]))
             rec.send_columns(entity, indexes=indexes, columns=column, strict=True)
-        count += 1
-    flags = layout.flags
-    if flags:
-        raised = layout.raised or set()
-        visible = tuple(f in raised for f in flags) if raised else None
-        rec.log(FLAGS_ENTITY, *_entity_style(
-            tuple(f"{f} [1 = active]" for f in flags),
-            tuple(PALETTE[(i + 3) % len(PALETTE)] for i in range(len(flags))),
-            tuple(f"faults/{f}" for f in flags), ("1",) * len(flags), step=True,
-            visible=visible), static=True, strict=True)
-        if t.size:
-            rec.send_columns(FLAGS_ENTITY, indexes=indexes, columns=rr.Scalars.columns(
-                scalars=np.column_stack([layout.series[f"faults/{f}"] for f in flags])),
-                strict=True)
-        count += 1
+    count = len(groups)
     ev_t, ev_text, ev_level = _flag_events(t, result.flags)
     if ev_t.size:
         rec.send_columns(
@@ -328,7 +433,6 @@ class Recording:
         self._closed = False
         self._last_time = 0.0
         self._error_logged = False
-        self._blueprint_sent = None  # None: not sent; else whether it had the fault log
 
     # -- lifecycle
     def open(self) -> Recording:
@@ -341,14 +445,7 @@ class Recording:
         """
         if self._rec is not None or self._closed:
             raise RuntimeError("a Recording can be opened only once")
-        rr = import_rerun()
-        rec = rr.RecordingStream(
-            self.application_id, recording_id=self.recording_id, send_properties=False,
-            batcher_config=rr.ChunkBatcherConfig.NEVER(),
-        )
-        rec.set_log_time_enabled(False)  # no wall-clock timeline
-        rec.set_log_tick_enabled(False)
-        self._memory = rec.memory_recording()
+        rec, self._memory = _memory_stream(self.application_id, self.recording_id)
         self._rec = rec
         rec.send_recording_name(self.scenario or self.path.stem)
         if self.params is not None:
@@ -356,41 +453,32 @@ class Recording:
         return self
 
     def close(self) -> Path:
-        """Send the blueprint, encode the recording and write the file; returns its path.
+        """Encode the recording with its blueprint first and write the file; returns its path.
 
-        The file is written to a temporary name beside ``path`` and renamed, so ``path``
-        never holds a partial recording. Idempotent.
+        The blueprint is chosen here, once, for what the file holds (a fault-log view if
+        the run has flags or failed; the tabs of the result's plots, none without a
+        result). It is the file's DEFAULT blueprint (what rerun's
+        ``save(default_blueprint=)`` does): the viewer activates it unless a blueprint is
+        already active for this application, e.g. the union blueprint that ``view`` passes
+        when several runs are opened. The file is written to a temporary name beside
+        ``path`` and renamed, so ``path`` never holds a partial recording. Idempotent.
         """
         if self._closed:
             return self.path
         rec = self._rec
         try:
-            if rec is not None and self.blueprint:
-                # No result (the run failed) or an error logged after a blueprint without
-                # a fault-log view: (re)send one that shows what the file holds.
-                has_log = self._error_logged or bool(self._result and self._result.flags)
-                if self._blueprint_sent is None or (has_log and not self._blueprint_sent):
-                    self._send_blueprint(has_error=self._error_logged)
+            if rec is not None:
+                spec = (spec_for(self._result, has_error=self._error_logged,
+                                 layout=self._layout) if self.blueprint else None)
+                data = encode_recording(rec, self._memory, self.application_id, spec)
+                tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+                tmp.write_bytes(data)
+                os.replace(tmp, self.path)
         finally:
             if rec is not None:
-                try:
-                    rec.flush()
-                    data = self._memory.storage.drain_as_bytes()
-                    tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-                    tmp.write_bytes(data)
-                    os.replace(tmp, self.path)
-                finally:
-                    rec.disconnect()
+                rec.disconnect()
             self._closed = True
         return self.path
-
-    def _send_blueprint(self, *, has_error: bool = False) -> None:
-        # The file's DEFAULT blueprint (what rerun's save(default_blueprint=) does): the
-        # viewer activates it unless a blueprint is already active for this application,
-        # e.g. the union blueprint that `view` passes when several runs are opened.
-        send_blueprint(self._rec, self.application_id,
-                        spec_for(self._result, has_error=has_error, layout=self._layout))
-        self._blueprint_sent = has_error or bool(self._result and self._result.flags)
 
     def __enter__(self) -> Recording:
         return self.open()
@@ -439,8 +527,6 @@ class Recording:
         self._result = result
         self._layout = Layout.of(result)
         self._last_time = float(t[-1]) if t.size else 0.0
-        if self.blueprint:  # before the data, so the viewer never starts from heuristics
-            self._send_blueprint()
         write_result(self._rec, result, result.scenario or self.scenario, self._layout)
 
     def log_error(self, exc: BaseException) -> None:
