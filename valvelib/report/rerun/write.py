@@ -2,7 +2,9 @@
 
 One columnar batch per entity of the run's :class:`~valvelib.report.rerun.blueprint.Layout`
 on the ``sim_time`` duration timeline, the fault flags and their log, the parameters as
-static data; the file is encoded in memory and written at once, deterministically.
+static data; the file is encoded in memory, the default blueprint first, and written at
+once, deterministically. What is the same for every run of one layout (the entities'
+legends and units, the blueprint's messages) is made once per process and sent again.
 """
 
 from __future__ import annotations
