@@ -341,3 +341,12 @@ def test_closed_loop_against_a_stop_stays_within_travel(act, target):
     assert theta.min() > act.theta_min - 2e-3 and theta.max() < act.theta_max + 2e-3
     stop = act.theta_max if target > act.theta_max else act.theta_min
     assert theta[-1] == pytest.approx(stop, abs=2e-3)
+
+
+def test_the_step_with_its_constants_once_is_the_step():
+    act = ValveActuator()
+    plant, k = act.plant(), act.kernels
+    a, b = np.array([0.5, 0.2, 1e-4, 3.0]), np.array([0.5, 0.2, 1e-4, 3.0])
+    fa = k.actuator_advance(a, 40.0, 2e4, 1e-4, 10, plant)
+    fb = k.actuator_advance_with(b, 40.0, 2e4, 10, plant, k.actuator_step_constants(1e-4, plant))
+    assert fa == fb and np.array_equal(a, b)

@@ -220,11 +220,12 @@ def test_position_loop_period_reproduces_the_engine(act):
     x = np.array([0.3, 0.0, 0.0, 0.0])
     cm = ctl.initial_memory()
     cp, sp, plant = ctl.params(), ctl.angle_sensor.params(), act.plant()
-    period = loop_kernels(act, ctl).position_loop_period
+    kernels = loop_kernels(act, ctl)
+    period, substep = kernels.position_loop_period, kernels.position_step_constants(1e-4, plant)
     for k in range(res.time.size):
         assert x[0] == res.theta[k]
         tau, y, _ = period(x, cm, cp, sp, plant, ref.value(res.time[k]), 0.0, 0.0,
-                           0.0, noise[k], False, 10, 1e-4)
+                           0.0, noise[k], False, 10, substep)
         assert tau == res["control/tau"][k]
 
 

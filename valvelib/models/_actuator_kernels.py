@@ -79,6 +79,24 @@ def actuator_friction(x, dp, plant, scratch):
 
 
 @njit(cache=True, inline="always")
+def actuator_step_constants(h, plant):
+    """The substep's factors that depend only on its length ``h`` [s] and the plant.
+
+    ``(h, 1/h, the drive lag's mean factor (1 − e^(−h/τ))/(h/τ), its decay e^(−h/τ), the
+    trapezoidal denominator 1/(J + h·(B + c)/2), the friction's viscous c, B + c)``: an
+    engine computes them once per run and advances with :func:`actuator_advance_with`.
+    """
+    ap, fp, _ = plant
+    a = ap[0]
+    J = a.inertia
+    c_visc = friction_viscous(fp)
+    visc = a.damping + c_visc
+    r = h / a.drive_time_constant
+    em1 = math.expm1(-r)
+    return (h, 1.0 / h, -em1 / r, 1.0 + em1, 1.0 / (J + 0.5 * h * visc), c_visc, visc)
+
+
+@njit(cache=True, inline="always")
 def actuator_advance(x, tau_cmd, dp, h, n_sub, plant):
     """Advance ``x`` IN PLACE by ``n_sub`` substeps of ``h`` with the command held.
 
@@ -97,9 +115,11 @@ def actuator_advance(x, tau_cmd, dp, h, n_sub, plant):
     In end-stop contact (the free step would cross a stop) velocity and angle switch to
     backward / symplectic Euler with the stop's spring-damper implicit, stable for any
     stop stiffness; the contact is kept only if its implicit force pushes (never pulls).
-    The per-period factors (drive-lag decay, trapezoidal denominator, saturation,
-    hydrodynamic torque) are computed once per call. Within a 1 ms period the disk turns
-    by at most ~1e-3 rad, which changes the hydrodynamic torque by ~1e-4 of itself.
+    The factors of the substep's length (drive-lag decay, trapezoidal denominator,
+    :func:`actuator_step_constants`) are computed once per call here, once per run by the
+    engines (:func:`actuator_advance_with`); saturation and hydrodynamic torque once per
+    call. Within a 1 ms period the disk turns by at most ~1e-3 rad, which changes the
+    hydrodynamic torque by ~1e-4 of itself.
 
     Parameters
     ----------
@@ -121,19 +141,20 @@ def actuator_advance(x, tau_cmd, dp, h, n_sub, plant):
     float
         Friction torque of the last substep [N·m] (opposes motion).
     """
+    return actuator_advance_with(x, tau_cmd, dp, n_sub, plant,
+                                 actuator_step_constants(h, plant))
+
+
+@njit(cache=True, inline="always")
+def actuator_advance_with(x, tau_cmd, dp, n_sub, plant, k):
+    """:func:`actuator_advance` with the substep's factors ``k`` of
+    :func:`actuator_step_constants` (the substep length among them) computed once."""
     ap, fp, ct = plant
     a = ap[0]
     n = x.size
     J = a.inertia
-    c_visc = friction_viscous(fp)
-    visc = a.damping + c_visc
-    r = h / a.drive_time_constant
-    em1 = math.expm1(-r)
+    h, inv_h, mean_fac, decay, inv_den, c_visc, visc = k
     sat = drive_saturation(tau_cmd, ap)
-    inv_h = 1.0 / h
-    mean_fac = -em1 / r
-    decay = 1.0 + em1
-    inv_den = 1.0 / (J + 0.5 * h * visc)
     hydro = hydro_torque(x[0], dp, ap, ct)
     th_min = a.theta_min
     th_max = a.theta_max

@@ -1,8 +1,9 @@
 """Kernel template of the flow loop, specialised per plant, position and flow controller.
 
-Two slots: ``position_period``, the position loop's one-period building block, itself
+Three slots: ``position_period``, the position loop's one-period building block, itself
 specialised for the plant's friction model and the position controller
-(:func:`valvelib.sim.position.loop_kernels`), and ``flow_update``, the flow controller's
+(:func:`valvelib.sim.position.loop_kernels`), with ``position_constants``, the factors of
+its plant substep computed once per run, and ``flow_update``, the flow controller's
 kernel (:class:`~valvelib.controllers.flow.FlowController`). :mod:`valvelib.sim.flow`
 binds them with :func:`valvelib.core.kernels.specialise`. A template is copied verbatim
 into the specialised module, so it imports absolutely.
@@ -25,6 +26,8 @@ from valvelib.models.travel import opening_of_angle
 from valvelib.rigs.pipe_loop import column_terms, hydraulic_step_at, loop_state_at, true_cv
 
 position_period = Slot("position_period", "position_loop_period of the position-loop kernels")
+position_constants = Slot("position_constants",
+                          "position_step_constants of the position-loop kernels")
 flow_update = Slot("flow_update", "FlowController.update: (q_ref, readings, p, m, tab) -> θ_ref")
 
 # Fault kind codes of the schedule (valvelib.sim.faults.FAULT_KINDS).
@@ -135,6 +138,7 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
     rig_tab, rig_fl, pos_p, sens_p = (borrowed(rig_tab), borrowed(rig_fl), borrowed(pos_p),
                                       borrowed(sens_p))
     plant = (borrowed(plant[0]), borrowed(plant[1]), borrowed(plant[2]))
+    k_plant = position_constants(h, plant)   # the plant substep's factors, once
     fc_p, fc_tab = borrowed(fc_p), borrowed(fc_tab)
     fc_use, pred_p = borrowed(fc_use), borrowed(pred_p)
     m1_p, m2_p, mf_p = borrowed(m1_p), borrowed(m2_p), borrowed(mf_p)
@@ -256,7 +260,7 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
             row += 1
         # 3. position loop, one period
         tau, y, fr = position_period(x, cm, pos_p, sens_p, plant, theta_ref, 0.0, 0.0, dpv,
-                                     rng.standard_normal(), angle_fault, n_sub, h)
+                                     rng.standard_normal(), angle_fault, n_sub, k_plant)
         if math.isfinite(y):
             y_last = y
         # 4. water column, one period, with the mean of the true Cv at both ends of it

@@ -1,6 +1,7 @@
 """Kernel template of the sampled-data position loop, specialised per plant and controller.
 
-Slots: the plant's ``actuator_advance`` and ``actuator_friction`` (the actuator kernels
+Slots: the plant's ``actuator_advance_with``, ``actuator_step_constants`` and
+``actuator_friction`` (the actuator kernels
 specialised for its friction model, :attr:`valvelib.models.actuator.ValveActuator.kernels`)
 and the position controller's ``update`` kernel
 (:class:`~valvelib.controllers.position.PositionController`). :mod:`valvelib.sim.position`
@@ -20,18 +21,26 @@ from valvelib.core.borrow import borrowed, keep_alive
 from valvelib.core.kernels import Slot
 from valvelib.models.instruments import sensor_measure
 
-plant_advance = Slot("plant_advance", "actuator_advance of the plant's kernels")
+plant_advance = Slot("plant_advance", "actuator_advance_with of the plant's kernels")
+plant_constants = Slot("plant_constants", "actuator_step_constants of the plant's kernels")
 plant_friction = Slot("plant_friction", "actuator_friction of the plant's kernels")
 controller_update = Slot("controller_update", "PositionController.update")
 
 
 @njit(cache=True, inline="always")
-def position_loop_period(x, cm, cp, sp, plant, r, rd, rdd, dp, noise, fault, n_sub, h):
+def position_step_constants(h, plant):
+    """The plant substep's factors for the substep ``h`` [s] (``k`` of
+    :func:`position_loop_period`), once per run."""
+    return plant_constants(h, plant)
+
+
+@njit(cache=True, inline="always")
+def position_loop_period(x, cm, cp, sp, plant, r, rd, rdd, dp, noise, fault, n_sub, k):
     """Advance the position loop by ONE control period (the engines' building block).
 
     1. ``y = sensor_measure(x[0], sp, noise, fault)``: the encoder reads the angle;
     2. ``tau = controller_update(y, r, rd, rdd, cp, cm)``: the controller (NaN held);
-    3. ``plant_advance(x, tau, dp, h, n_sub, plant)``: ``n_sub`` plant substeps with the
+    3. ``plant_advance(x, tau, dp, n_sub, plant, k)``: ``n_sub`` plant substeps with the
        command held.
 
     Parameters
@@ -57,8 +66,8 @@ def position_loop_period(x, cm, cp, sp, plant, r, rd, rdd, dp, noise, fault, n_s
         True: the encoder reading is NaN this period (dropout).
     n_sub : int
         Plant substeps per period, >= 1.
-    h : float
-        Substep length, Ts/n_sub [s].
+    k : tuple
+        :func:`position_step_constants` of the substep length Ts/n_sub [s].
 
     Returns
     -------
@@ -71,7 +80,7 @@ def position_loop_period(x, cm, cp, sp, plant, r, rd, rdd, dp, noise, fault, n_s
     """
     y = sensor_measure(x[0], sp, noise, fault)
     tau = controller_update(y, r, rd, rdd, cp, cm)
-    f = plant_advance(x, tau, dp, h, n_sub, plant)
+    f = plant_advance(x, tau, dp, n_sub, plant, k)
     return tau, y, f
 
 
@@ -95,12 +104,14 @@ def run_position_loop(x, cm, cp, sp, plant, r, rd, rdd, dp, noise, fault, n_sub,
     r, rd, rdd, dp = borrowed(r), borrowed(rd), borrowed(rdd), borrowed(dp)
     noise, fault = borrowed(noise), borrowed(fault)
     xlog, log, mlog = borrowed(xlog), borrowed(log), borrowed(mlog)
+    constants = plant_constants(h, plant)
     for k in range(r.size):
         xlog[k, :] = x
         rec = log[k]
         rec.friction = plant_friction(x, dp[k], plant, scratch)
         tau, y, _f = position_loop_period(
-            x, cm, cp, sp, plant, r[k], rd[k], rdd[k], dp[k], noise[k], fault[k], n_sub, h
+            x, cm, cp, sp, plant, r[k], rd[k], rdd[k], dp[k], noise[k], fault[k], n_sub,
+            constants
         )
         rec.tau = tau
         rec.y = y

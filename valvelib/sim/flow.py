@@ -139,6 +139,7 @@ def _flow_kernels(friction_type, controller_type, flow_controller_type):
     position = loop_kernels_for(friction_type, controller_type)
     return specialise("valvelib.sim._flow_kernels",
                       position_period=position.position_loop_period,
+                      position_constants=position.position_step_constants,
                       flow_update=flow_controller_type.update)
 
 

@@ -73,7 +73,8 @@ def loop_kernels_for(friction_type, controller_type):
     """The position-loop kernels for a friction model class and a controller class (cached)."""
     plant = ValveActuator.kernels_for(friction_type)
     return specialise("valvelib.sim._position_kernels",
-                      plant_advance=plant.actuator_advance,
+                      plant_advance=plant.actuator_advance_with,
+                      plant_constants=plant.actuator_step_constants,
                       plant_friction=plant.actuator_friction,
                       controller_update=controller_type.update)
 
