@@ -360,8 +360,11 @@ def test_ctrl_c_during_start_up_is_status_130_with_one_line():
 
 
 def test_ctrl_c_during_the_work_is_status_130_with_one_line():
-    # an hour of plant time runs for minutes: at 8 s it is simulating (or compiling)
-    status, out, err = _interrupt(["simulate", "flow_steps", "--duration", "3600"], 8.0)
+    # with its kernels compiled and its valve commissioned (a short run first), an hour of
+    # plant time runs for tens of seconds: at 5 s it is simulating
+    subprocess.run([sys.executable, "-m", "valvelib", "simulate", "flow_steps", "--duration",
+                    "1"], check=True, capture_output=True)
+    status, out, err = _interrupt(["simulate", "flow_steps", "--duration", "3600"], 5.0)
     assert status == EXIT_INTERRUPTED
     assert err.splitlines() == ["valvelib simulate: error: interrupted"]
     assert out == ""
@@ -378,3 +381,49 @@ def test_ctrl_c_in_a_caller_of_main_keeps_the_callers_handler(monkeypatch, capsy
     assert main(["scenarios"]) == EXIT_INTERRUPTED
     assert capsys.readouterr().err == "valvelib scenarios: error: interrupted\n"
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_ctrl_c_reported_by_a_compiled_kernel_is_status_130(monkeypatch, capsys):
+    import valvelib.cli as cli
+
+    def dispatched(argv):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as ctrl_c:
+            raise SystemError("CPUDispatcher returned a result with an exception set") \
+                from ctrl_c
+
+    monkeypatch.setattr(cli, "_dispatch", dispatched)
+    assert main(["scenarios"]) == EXIT_INTERRUPTED
+    assert capsys.readouterr().err == "valvelib scenarios: error: interrupted\n"
+
+
+def test_another_system_error_is_not_taken_for_ctrl_c(monkeypatch):
+    import valvelib.cli as cli
+
+    def broken(argv):
+        raise SystemError("a broken extension")
+
+    monkeypatch.setattr(cli, "_dispatch", broken)
+    with pytest.raises(SystemError, match="broken extension"):
+        main(["scenarios"])
+
+
+def test_ctrl_c_while_numba_compiles_ends_at_once_with_one_line(monkeypatch, capsys):
+    import valvelib.cli as cli
+
+    class Exited(Exception):
+        pass
+
+    def exit_now(status):
+        raise Exited(status)
+
+    monkeypatch.setattr(cli, "_compiling", lambda: True)
+    monkeypatch.setattr(cli.os, "_exit", exit_now)
+    with pytest.raises(Exited) as ended:
+        cli._on_ctrl_c("simulate", signal.SIGINT, None)
+    assert ended.value.args == (EXIT_INTERRUPTED,)
+    assert capsys.readouterr().err == "valvelib simulate: error: interrupted\n"
+    monkeypatch.setattr(cli, "_compiling", lambda: False)
+    with pytest.raises(KeyboardInterrupt):
+        cli._on_ctrl_c("simulate", signal.SIGINT, None)

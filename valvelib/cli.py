@@ -67,6 +67,7 @@ import (numba, python-control, matplotlib, rerun): the program answers at once.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import signal
@@ -750,6 +751,35 @@ def _silence_stdout() -> None:
     os.close(devnull)
 
 
+def _compiling() -> bool:
+    """Whether this thread holds numba's compiler lock (compiling, or loading a cache)."""
+    lock = getattr(sys.modules.get("numba.core.compiler_lock"), "global_compiler_lock", None)
+    return lock is not None and lock.is_locked()
+
+
+def _on_ctrl_c(command: str, signum, frame):
+    """The program's Ctrl-C: a KeyboardInterrupt, except while numba compiles.
+
+    Inside numba's compiler a KeyboardInterrupt can land in one of llvmlite's callbacks,
+    where Python ignores it (the run goes on) or leaves the compiler in a state that
+    crashes later; so during a compilation the program reports the interrupt and ends at
+    once (numba writes its cache files whole, so none is left half written).
+    """
+    if not _compiling():
+        raise KeyboardInterrupt
+    _say(command, "interrupted")
+    sys.stderr.flush()
+    os._exit(EXIT_INTERRUPTED)
+
+
+def _interrupted(command: str, as_program: bool) -> int:
+    """Report Ctrl-C in one line; the exit status 130."""
+    if as_program:  # a second Ctrl-C changes nothing (a caller's handler is left alone)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _say(command, "interrupted")
+    return EXIT_INTERRUPTED
+
+
 def main(argv=None) -> int:
     """Entry point of ``python -m valvelib`` and the ``valvelib`` console script.
 
@@ -776,6 +806,8 @@ def main(argv=None) -> int:
     as_program = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
     command = _command_of(argv)
+    if as_program and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, functools.partial(_on_ctrl_c, command))
     stdout = sys.stdout = _WatchedStdout(sys.stdout)
     try:
         try:
@@ -786,10 +818,13 @@ def main(argv=None) -> int:
             status = exc.status
         return status
     except KeyboardInterrupt:
-        if as_program:  # a second Ctrl-C changes nothing (a caller's handler is left alone)
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-        _say(command, "interrupted")
-        return EXIT_INTERRUPTED
+        return _interrupted(command, as_program)
+    except SystemError as exc:
+        # Ctrl-C while a compiled kernel is being dispatched: CPython reports the pending
+        # KeyboardInterrupt as the cause of "returned a result with an exception set"
+        if not isinstance(exc.__cause__, KeyboardInterrupt):
+            raise
+        return _interrupted(command, as_program)
     except BrokenPipeError:
         # The reader of stdout went away (`valvelib design --json | head`): stop quietly.
         if as_program:
