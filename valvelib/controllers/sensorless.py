@@ -306,7 +306,7 @@ FLOW_CONTROLLER_MEMORY = Block("SensorlessFlowController memory", [*FLOW_COMMON_
 
 
 # --------------------------------------------------------------------------- kernels
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _check_meter(value, last, count, c):
     """Return (bits, new_count) for one pressure reading."""
     if not math.isfinite(value):
@@ -320,7 +320,7 @@ def _check_meter(value, last, count, c):
     return bits, count
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _row_at(tab, row, x):
     """Row ``row`` of the controller's table at opening x, linear between its nodes: row 3
     the model's stated 1-σ relative uncertainty [-], row 4 the F_L of the choked limit (the

@@ -131,7 +131,7 @@ def _hermite_slope(tab, i, x):
             + d10 * tab[2, i] + d11 * tab[2, i + 1])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def table_value(tab, x):
     """Value of the table at x (the end values outside the nodes) [unit of y].
 

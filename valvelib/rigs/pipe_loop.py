@@ -114,7 +114,7 @@ _CHOKE_EXPONENT = 20.0
 
 
 # --------------------------------------------------------------------------- kernels
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def true_cv(opening, r, tab):
     """True Cv of the rig's valve at ``opening`` [%]: cv_scale · characteristic [US Cv].
 
@@ -124,7 +124,7 @@ def true_cv(opening, r, tab):
     return r[0].cv_scale * table_value(tab, x)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def valve_law_dp(q, cv, fl, p1_abs, r):
     """Pressure drop across the valve at flow q [Pa]: Eq. 1 as the valve's law, choked beyond IEC.
 
@@ -142,7 +142,7 @@ def valve_law_dp(q, cv, fl, p1_abs, r):
     return dp if q >= 0.0 else -dp
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def column_terms(q, speed, r):
     """(pump rise, upstream pipe loss, downstream pipe loss) [Pa] at flow q [m³/s] and
     relative pump speed ``speed`` [-]: the loop's terms that do not depend on the valve.
@@ -163,7 +163,7 @@ def column_terms(q, speed, r):
     return rise, loss_u, loss_d
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _loop_terms(q, cv, fl, column, r):
     """(f, p1, p2, dp_valve, p1_abs_static, df/dq) of the loop at flow q with its
     :func:`column_terms` ``column`` (see loop_state)."""
@@ -187,7 +187,7 @@ def _loop_terms(q, cv, fl, column, r):
     return f, p1, p2, dpv, p1_static + c.patm, slope
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def loop_state_at(q, cv, fl, column, r):
     """:func:`loop_state` with the loop's :func:`column_terms` at q given."""
     f, p1, p2, dpv, p1a, _ = _loop_terms(q, cv, fl, column, r)
@@ -210,7 +210,7 @@ def loop_state(q, cv, fl, speed, r):
     return loop_state_at(q, cv, fl, column_terms(q, speed, r), r)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def hydraulic_step_at(q, cv, fl, column, h, r):
     """:func:`hydraulic_step` with the loop's :func:`column_terms` at q given."""
     c = r[0]

@@ -42,7 +42,7 @@ def instrument_read(y, noise, ip):
                    c.span_lo, c.span_hi)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def apply_faults(value, meter, t, faults, frozen):
     """Apply the meter faults scheduled for ``meter`` (0 = p1, 1 = p2, 2 = the flow meter) at
     time t; frozen[i] keeps freeze values."""
