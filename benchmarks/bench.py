@@ -103,6 +103,10 @@ RMS_GOAL = 1e-4
 TOLERANCE_LADDER = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 #: Methods of ``solve_ivp`` benchmarked through python-control.
 PC_METHODS = ("RK45", "LSODA", "BDF")
+#: Timed runs of the engine (their median) [1]: a run takes milliseconds, so 21 of them,
+#: a median that one run preempted on a shared machine does not move (python-control's
+#: runs of a second each: 5).
+ENGINE_REPEAT = 21
 #: Plant substeps per control period tried for the engine, fewest first [1].
 SUBSTEP_LADDER = (1, 2, 3, 4, 5, 6, 8, 10, 20)
 #: The figures ``make bench`` is judged by and their goals: real time [1] and ratio to
@@ -931,8 +935,9 @@ def explorer_timing(updates: int = 20, log=print) -> dict:
     return out
 
 
-def run_benchmark(duration=10.0, repeat=5, pc_repeat=None, mc_runs=1000, mc_duration=10.0,
-                  workers=2, budget=600.0, methods=PC_METHODS, ladder=TOLERANCE_LADDER,
+def run_benchmark(duration=10.0, repeat=ENGINE_REPEAT, pc_repeat=None, mc_runs=1000,
+                  mc_duration=10.0, workers=2, budget=600.0, methods=PC_METHODS,
+                  ladder=TOLERANCE_LADDER,
                   substeps=SUBSTEP_LADDER, cache=True, measure_compile=True,
                   explorer_updates=20, startup_repeat=5, soft_meter_rows=2_000_000,
                   soft_meter_repeat=5, log=print) -> dict:
@@ -1228,7 +1233,8 @@ def build_parser(prog: str = "python benchmarks/bench.py") -> argparse.ArgumentP
                     help="JSON report path (its folders are created)")
     ap.add_argument("--duration", type=float, default=10.0,
                     help=f"simulated time [s], in (0, {MAX_DURATION:g}]")
-    ap.add_argument("--repeat", type=int, default=5, help="valvelib repetitions (median)")
+    ap.add_argument("--repeat", type=int, default=ENGINE_REPEAT,
+                    help=f"valvelib repetitions (median; default {ENGINE_REPEAT})")
     ap.add_argument("--pc-repeat", type=int, default=None,
                     help="python-control repetitions (default 5, fewer if over budget)")
     ap.add_argument("--mc-runs", type=int, default=1000, help="Monte Carlo runs (0: skip)")
