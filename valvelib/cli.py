@@ -763,12 +763,17 @@ def _on_ctrl_c(command: str, signum, frame):
     Inside numba's compiler a KeyboardInterrupt can land in one of llvmlite's callbacks,
     where Python ignores it (the run goes on) or leaves the compiler in a state that
     crashes later; so during a compilation the program reports the interrupt and ends at
-    once (numba writes its cache files whole, so none is left half written).
+    once (numba writes its cache files whole, so none is left half written); what was
+    written to stdout is flushed first. Only a compilation in the main thread, where the
+    signal arrives, is seen.
     """
     if not _compiling():
         raise KeyboardInterrupt
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        pass
     _say(command, "interrupted")
-    sys.stderr.flush()
     os._exit(EXIT_INTERRUPTED)
 
 

@@ -45,7 +45,7 @@ def test_a_borrowed_view_keeps_shape_and_strides():
     assert (total, rows, stride) == (4.0 + 6.0, 3, a.strides[0])
 
 
-def test_an_array_the_kernel_allocates_lives_until_keep_alive():
+def test_keep_alive_emits_no_code_that_changes_the_result():
     assert _local_sum(1000) == pytest.approx(999 * 1000 / 2)
 
 

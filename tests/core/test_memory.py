@@ -30,3 +30,8 @@ def test_a_position_run_keeps_the_freed_heap(monkeypatch):
     vl.simulate(vl.ValveActuator(), vl.SlidingModeController(model=vl.commissioned_actuator()),
                 0.3, 0.01)
     assert memory._STATE != []
+
+
+def test_keep_heap_0_leaves_the_c_library_alone(monkeypatch):
+    monkeypatch.setenv("VALVELIB_KEEP_HEAP", "0")
+    assert memory._set_top_pad(memory.TOP_PAD_BYTES) is False

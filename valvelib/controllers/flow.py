@@ -143,7 +143,9 @@ class FlowController:
     the kernel ``update``, :attr:`instruments`, :attr:`flag_names`, :meth:`params` and
     :meth:`initial_memory`, and carry ``cv_model``, ``dp_zero``, ``specific_gravity`` and
     ``sample_time``. Like every model the engines cache, a controller must be hashable by
-    value (a frozen dataclass is).
+    value (a frozen dataclass is). The engines pass their kernels borrowed array views
+    (:mod:`valvelib.core.borrow`): a kernel computes on its array arguments and never
+    returns nor stores them.
     """
 
     PARAMETERS = None

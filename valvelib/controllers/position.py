@@ -210,6 +210,8 @@ class PositionController:
     ``velocity_filter_cutoff`` [Hz] and ``angle_sensor`` (:class:`AngleSensor`) fields,
     and define ``PARAMETERS``, ``MEMORY`` (a :class:`~valvelib.core.blocks.Block` that
     includes :data:`COMMON_MEMORY`), the kernel ``update`` and :meth:`params`.
+    The engines pass their kernels borrowed array views (:mod:`valvelib.core.borrow`):
+    a kernel computes on its array arguments and never returns nor stores them.
     """
 
     PARAMETERS = None

@@ -208,13 +208,17 @@ class RampReference(Reference):
         return np.where((t >= self.t_start) & (t < self.t_end), self.rate, 0.0)
 
 
-def _sin_cos_where(ph, on):
-    """(sin ph, cos ph) where ``on``, 0 elsewhere: a sine that has not started yet costs
-    no transcendental evaluations (the values where ``on`` are numpy's own)."""
+def _sin_where(ph, on):
+    """sin ph where ``on``, 0 elsewhere: a sine that has not started yet costs no
+    evaluations (the values where ``on`` are numpy's own)."""
     ph = np.asarray(ph, dtype=float)
-    sin = np.sin(ph, out=np.zeros_like(ph), where=on)
-    cos = np.cos(ph, out=np.zeros_like(ph), where=on)
-    return sin, cos
+    return np.sin(ph, out=np.zeros_like(ph), where=on)
+
+
+def _cos_where(ph, on):
+    """cos ph where ``on``, 0 elsewhere (see :func:`_sin_where`)."""
+    ph = np.asarray(ph, dtype=float)
+    return np.cos(ph, out=np.zeros_like(ph), where=on)
 
 
 @dataclass(frozen=True)
@@ -263,17 +267,17 @@ class SineReference(Reference):
 
     def value(self, t):
         ph, on = self._phase(t)
-        return self.offset + np.where(on, self.amplitude * _sin_cos_where(ph, on)[0], 0.0)
+        return self.offset + np.where(on, self.amplitude * _sin_where(ph, on), 0.0)
 
     def velocity(self, t):
         ph, on = self._phase(t)
         w = 2.0 * math.pi * self.frequency
-        return np.where(on, self.amplitude * w * _sin_cos_where(ph, on)[1], 0.0)
+        return np.where(on, self.amplitude * w * _cos_where(ph, on), 0.0)
 
     def acceleration(self, t):
         ph, on = self._phase(t)
         w = 2.0 * math.pi * self.frequency
-        return np.where(on, -self.amplitude * w * w * _sin_cos_where(ph, on)[0], 0.0)
+        return np.where(on, -self.amplitude * w * w * _sin_where(ph, on), 0.0)
 
 
 @dataclass(frozen=True)
@@ -354,7 +358,7 @@ class StepThenSineReference(Reference):
         t = np.asarray(t, dtype=float)
         step, sine = self._parts
         ph, on = sine._phase(t)
-        sin, cos = _sin_cos_where(ph, on)
+        sin, cos = _sin_where(ph, on), _cos_where(ph, on)
         w = 2.0 * math.pi * self.frequency
         a = self.amplitude
         value = step.value(t) + (0.0 + np.where(on, a * sin, 0.0))

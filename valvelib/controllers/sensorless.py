@@ -246,8 +246,7 @@ FLOW_CONTROLLER_PARAMETERS = Block("SensorlessFlowController parameters", fields
     b_sys       Pa/(m³/s)²  system slope B of Δp_sys(Q) = A − B·Q²
     a_alpha     1           pole of the A estimate exp(−Ts/T_head)
     rate        %           largest opening change per sample
-    cv_rate     1           largest change of ln Cv per sample
-    cv_ratio    1           exp(cv_rate), the largest ratio of Cv per sample
+    cv_ratio    1           largest ratio of Cv per sample, exp(max_cv_rate·Ts)
     f_alpha     1           pole of the acceleration filter exp(−Ts/T_f)
     tf          s           time constant T_f of the acceleration filter
     tc          s           closed-loop time constant T_c of the flow (inertance identified)
@@ -864,7 +863,7 @@ class SensorlessFlowController(FlowController):
             pv_ff=critical_pressure_ratio(self.vapour_pressure, WATER_PC) * self.vapour_pressure,
             fl=self.fl, b_sys=self.system_slope,
             a_alpha=math.exp(-ts / self.head_filter_time), rate=self.max_opening_rate * ts,
-            cv_rate=self.max_cv_rate * ts, cv_ratio=math.exp(self.max_cv_rate * ts),
+            cv_ratio=math.exp(self.max_cv_rate * ts),
             f_alpha=math.exp(-ts / self.acceleration_filter_time),
             tf=self.acceleration_filter_time, tc=self.closed_loop_time,
             tc_prior=max(self.prior_closed_loop_time, self.closed_loop_time),

@@ -24,7 +24,19 @@ __all__ = ["borrowed", "keep_alive"]
 
 @intrinsic
 def borrowed(typingctx, arr):
-    """View of the array ``arr`` without its meminfo (numba skips its reference counts)."""
+    """View of the array ``arr`` without its meminfo (numba skips its reference counts).
+
+    Parameters
+    ----------
+    arr : numpy.ndarray
+        Any numba array (inside a kernel) [unit of its elements].
+
+    Returns
+    -------
+    numpy.ndarray
+        The same memory, shape, strides and type, with no owner: valid while ``arr``'s
+        memory lives; never returned nor stored.
+    """
     if not isinstance(arr, types.Array):
         return None
 
@@ -42,7 +54,13 @@ def borrowed(typingctx, arr):
 
 @intrinsic
 def keep_alive(typingctx, arr):
-    """A use of ``arr`` that emits no code: its memory is kept at least until here."""
+    """A use of ``arr`` that emits no code: its memory is kept at least until here.
+
+    Parameters
+    ----------
+    arr : numpy.ndarray
+        An array the kernel allocated and borrowed views of which it used before this call.
+    """
     if not isinstance(arr, types.Array):
         return None
 

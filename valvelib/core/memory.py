@@ -7,12 +7,16 @@ page; on a virtual machine that costs about as much as the run itself (a 10 s po
 run: 1.3 ms of page faults beside 1.1 ms of simulation on the benchmark machine).
 :func:`retain_freed_heap` asks glibc to keep a padding at the top of its heap
 (``mallopt(M_TOP_PAD)``), which the engines call before their first run: the process then
-keeps up to that much freed memory for the next run instead of returning it.
+keeps up to that much freed memory for the next run instead of returning it. glibc then
+stops adapting its mmap threshold (it stays where the process's allocations had moved it).
+The setting is the whole process's; ``VALVELIB_KEEP_HEAP=0`` in the environment leaves the
+C library as it is.
 """
 
 from __future__ import annotations
 
 import ctypes
+import os
 import sys
 import threading
 
@@ -30,7 +34,8 @@ def retain_freed_heap(nbytes: int = TOP_PAD_BYTES) -> bool:
     """Ask the C library to keep ``nbytes`` of freed heap for the next allocation.
 
     Once per process (later calls return the first answer). Linux with glibc only
-    (``mallopt(M_TOP_PAD, nbytes)``); elsewhere nothing is changed.
+    (``mallopt(M_TOP_PAD, nbytes)``); elsewhere, or with ``VALVELIB_KEEP_HEAP=0``, nothing
+    is changed.
 
     Parameters
     ----------
@@ -52,6 +57,8 @@ def retain_freed_heap(nbytes: int = TOP_PAD_BYTES) -> bool:
 
 
 def _set_top_pad(nbytes: int) -> bool:
+    if os.environ.get("VALVELIB_KEEP_HEAP", "1") == "0":
+        return False
     if not sys.platform.startswith("linux") or not 0 <= nbytes < 2**31:
         return False
     try:

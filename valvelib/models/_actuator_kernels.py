@@ -85,6 +85,19 @@ def actuator_step_constants(h, plant):
     ``(h, 1/h, the drive lag's mean factor (1 − e^(−h/τ))/(h/τ), its decay e^(−h/τ), the
     trapezoidal denominator 1/(J + h·(B + c)/2), the friction's viscous c, B + c)``: an
     engine computes them once per run and advances with :func:`actuator_advance_with`.
+
+    Parameters
+    ----------
+    h : float
+        Substep length, > 0 [s].
+    plant : tuple
+        ``ValveActuator.plant()``.
+
+    Returns
+    -------
+    tuple of float
+        ``(h [s], 1/h [1/s], mean factor [-], decay [-], 1/(J + h·(B + c)/2) [1/(kg·m²)],
+        c [N·m·s/rad], B + c [N·m·s/rad])``.
     """
     ap, fp, _ = plant
     a = ap[0]

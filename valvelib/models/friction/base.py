@@ -46,6 +46,9 @@ class FrictionModel:
         Continuous time (python-control, Radau references): write ds/dt into ``ds`` and
         return the friction torque F [N·m], viscous part included.
 
+    The engines pass their kernels borrowed array views (:mod:`valvelib.core.borrow`):
+    a kernel computes on its array arguments and never returns nor stores them.
+
     The friction opposes motion: it enters J·ω̇ = τ − F. Python methods give what linear
     analysis, tuning and the rigs need: :meth:`breakaway_torque`, :meth:`steady_state_force`
     (the Stribeck curve), :meth:`rest_state`, :meth:`sliding_state` and
