@@ -427,3 +427,14 @@ def test_ctrl_c_while_numba_compiles_ends_at_once_with_one_line(monkeypatch, cap
     monkeypatch.setattr(cli, "_compiling", lambda: False)
     with pytest.raises(KeyboardInterrupt):
         cli._on_ctrl_c("simulate", signal.SIGINT, None)
+
+
+def test_the_program_sees_numbas_compiler_lock():
+    from numba.core.compiler_lock import global_compiler_lock
+
+    import valvelib.cli as cli
+
+    assert not cli._compiling()
+    with global_compiler_lock:
+        assert cli._compiling()
+    assert not cli._compiling()
