@@ -157,6 +157,31 @@ def test_a_toggling_flag_gets_capped_log_entries_and_a_summary(tmp_path):
     assert "changed 350 more times" in log[-1][2]
 
 
+def test_flag_changes_count_a_flag_active_at_the_first_sample_as_raised_there():
+    flag = np.array([True, True, False, False, True])
+    assert rec_style.flag_changes(flag).tolist() == [0, 2, 4]
+    assert rec_style.flag_changes(~flag).tolist() == [2, 4]
+
+
+def test_fault_log_of_a_flag_active_from_the_start_begins_with_its_raise(tmp_path):
+    t = np.arange(10) * 0.1
+    r = RunResult(time=t, flags={"held": t < 0.35})
+    log = vl.read_recording(vl.record_run(r, tmp_path / "held.rrd"))["log"]
+    assert [(round(at, 9), level, text) for at, level, text in log] == [
+        (0.0, "WARN", "held raised at t = 0 s"), (0.4, "INFO", "held cleared at t = 0.4 s")]
+
+
+@pytest.mark.parametrize("toggles, shown", [(rec_style.MAX_LOG_PER_FLAG, True),
+                                            (rec_style.MAX_LOG_PER_FLAG + 1, False)])
+def test_a_flag_active_from_the_start_is_shown_unless_it_toggles_too_often(toggles, shown):
+    change = np.zeros(200, dtype=int)
+    change[1:toggles + 1] = 1
+    flag = np.cumsum(change) % 2 == 0  # active at t = 0, then ``toggles`` changes
+    r = RunResult(time=np.arange(200) * 0.01, flags={"f": flag})
+    assert np.count_nonzero(np.diff(flag)) == toggles
+    assert ("f" in rec_blueprint.Layout.of(r).raised) is shown
+
+
 @pytest.mark.parametrize(
     "path, name",
     [("position/theta", "θ [rad]"), ("position/theta_ref", "θ_ref [rad]"),
@@ -420,6 +445,31 @@ def test_a_run_failing_after_its_result_gets_one_blueprint_with_the_fault_log(tm
     assert vl.read_recording(path)["blueprints"] == 1
     assert "TextLog" in blueprint_views(path)
     assert "TextLog" not in blueprint_views(vl.record_run(r, tmp_path / "fine.rrd"))
+
+
+def params_values(path):
+    """The static ``/params`` AnyValues of a file: name -> the one value logged."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(path)
+    for chunk in reader.stream(store=reader.recordings()[0]):
+        if chunk.entity_path.strip("/") == "params":
+            batch = chunk.to_record_batch()
+            return {n: batch.column(n).to_pylist()[0][0] for n in batch.schema.names
+                    if not n.startswith(("rerun.", "TextDocument:"))}
+    return {}
+
+
+def test_a_parameter_keeps_its_own_type_after_a_run_where_it_had_another(tmp_path):
+    # rerun's AnyValues keeps the first Arrow type it saw for a name, in the process.
+    def run(value, name):
+        r = RunResult(time=np.linspace(0.0, 1.0, 3), scenario="t", params={"gain": value})
+        r.add_signal("position/theta", np.zeros(3), "rad")
+        return params_values(vl.record_run(r, tmp_path / name))
+
+    assert run(1, "int.rrd")["gain"] == 1
+    assert run(0.5, "float.rrd")["gain"] == 0.5
+    assert run("high", "text.rrd")["gain"] == "high"
 
 
 def test_params_document_turns_nan_into_null_and_arrays_into_lists(tmp_path):

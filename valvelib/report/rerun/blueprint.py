@@ -21,6 +21,7 @@ from .style import (
     SIM_TIMELINE,
     TABS,
     entities_for,
+    flag_changes,
     import_rerun,
     legend_corner,
     plot_name,
@@ -146,6 +147,13 @@ def encode_recording(rec, memory, application_id: str, spec: tuple | None) -> by
     (``concat_as_bytes``), so the blueprint is sent once per file without being built or
     copied again. Should that path fail (a rerun whose internals differ), the blueprint is
     built and sent the ordinary way, after the data. Without ``spec``, the recording alone.
+
+    The layout's messages are encoded again for every file (~3 ms for its ~65 chunks with
+    rerun 0.41): the file must be ONE stream. A blueprint encoded once to bytes of its own
+    and put before or after the recording's stream is read by rerun's streaming decoder,
+    but not by ``rerun rrd verify`` ("Corrupt RRD manifest") nor ``rerun.chunk.RrdReader``
+    ("CRC check failed"): both read the footer at the file's end, whose manifest gives the
+    chunks' byte offsets within its own stream.
     """
     if spec is not None:
         try:
@@ -163,28 +171,36 @@ class Layout:
     """What a run's file holds and how it is shown: entities, their columns, the plots."""
 
     def __init__(self, paths, units=None, flags=(), *, nan_paths=(), series=None,
-                 raised=None):
+                 raised=None, changes=None):
         self.units = dict(units or {})
         self.plots = plots_for(paths, self.units)
         self.entities = entities_for(self.plots, nan_paths)
         self.flags = list(flags)
         self.series = series
         self.raised = raised
+        #: Sample indices where each flag changes (:func:`~.style.flag_changes`), or None.
+        self.changes = changes
 
     @classmethod
     def of(cls, result: RunResult) -> Layout:
+        """The layout of ``result``: its signals' plots and entities, its flags, and from
+        the data the legend corners, the NaN signals and the flags shown."""
         series = {p: np.asarray(s.values, dtype=np.float64) for p, s in result.signals.items()}
         flags = sorted(result.flags)
+        changes = {}
         for f in flags:
-            series[f"faults/{f}"] = np.asarray(result.flags[f], dtype=bool).astype(np.float64)
+            values = np.asarray(result.flags[f], dtype=bool)
+            series[f"faults/{f}"] = values.astype(np.float64)
+            changes[f] = flag_changes(values)
         nan = [p for p in result.signals if np.isnan(series[p]).any()]
         # Shown in the plot: the flags raised, except indicators that toggle more often
         # than the fault log follows (e.g. the flow meter's sampling); the rest are hidden
-        # series, one click away in the legend.
-        raised = {f for f in flags if series[f"faults/{f}"].any()
-                  and np.count_nonzero(np.diff(series[f"faults/{f}"])) <= MAX_LOG_PER_FLAG}
+        # series, one click away in the legend. (A flag active at the first sample has
+        # its first change at index 0, which is not a toggle.)
+        raised = {f for f in flags if changes[f].size
+                  and changes[f].size - (changes[f][0] == 0) <= MAX_LOG_PER_FLAG}
         return cls(list(result.signals), {p: s.unit for p, s in result.signals.items()},
-                   flags, nan_paths=nan, series=series, raised=raised)
+                   flags, nan_paths=nan, series=series, raised=raised, changes=changes)
 
     def spec(self, *, has_log=None, has_params=True) -> tuple:
         """The hashable description of this layout's blueprint."""

@@ -17,7 +17,7 @@ import numpy as np
 __all__ = ["SIM_TIMELINE", "NS_PER_S", "SYMBOLS", "COLORS", "PALETTE", "Plot", "PLOTS",
            "TABS", "FLAGS_ENTITY", "LOG_ENTITY", "MAX_LOG_PER_FLAG", "import_rerun",
            "series_name", "color", "plots_for", "entities_for", "legend_corner", "plot_name",
-           "unit_of_name"]
+           "unit_of_name", "flag_changes"]
 
 
 #: Name of the rerun timeline holding simulation time (a duration timeline) [s].
@@ -178,6 +178,18 @@ FLAGS_ENTITY, LOG_ENTITY = "faults/flags", "faults/log"
 MAX_LOG_PER_FLAG = 50
 
 
+def flag_changes(values) -> np.ndarray:
+    """Sample indices where a fault flag changes: raised or cleared [-].
+
+    A flag already active at the first sample counts as raised there (index 0).
+    """
+    f = np.asarray(values, dtype=bool).ravel()
+    idx = np.flatnonzero(f[1:] != f[:-1]) + 1
+    if f.size and f[0]:
+        idx = np.concatenate((np.zeros(1, dtype=idx.dtype), idx))
+    return idx
+
+
 def import_rerun():
     """Import rerun lazily (it costs ~0.5 s and is not needed by the rest of valvelib)."""
     import rerun as rr
@@ -264,11 +276,13 @@ def legend_corner(columns, visible_rows: int) -> str:
     step = max(1, len(columns[0]) // 400)
     y = np.stack([c[::step] for c in columns])
     finite = np.isfinite(y)
-    if not finite.all():
-        if not finite.any():
-            return _CORNERS[0]
+    if finite.all():
+        lo, hi = y.min(), y.max()
+    elif not finite.any():
+        return _CORNERS[0]
+    else:
         y = np.where(finite, y, np.nan)
-    lo, hi = np.nanmin(y), np.nanmax(y)
+        lo, hi = np.nanmin(y), np.nanmax(y)
     y = (y - lo) / (hi - lo) if hi > lo else np.full_like(y, 0.5)
     n = y.shape[1]
     width, height = 0.35, min(0.9, 0.07 * visible_rows + 0.04)

@@ -35,6 +35,7 @@ from .style import (
     PALETTE,
     SIM_TIMELINE,
     color,
+    flag_changes,
     import_rerun,
     series_name,
 )
@@ -112,28 +113,33 @@ def _time_ns(time) -> np.ndarray:
     return np.round(t * NS_PER_S).astype(np.int64).astype("timedelta64[ns]")
 
 
-def _flag_events(time: np.ndarray, flags: dict):
+def _flag_events(time: np.ndarray, flags: dict, changes: dict | None = None):
     """Times [s], texts and levels of the flag changes, in time order (then flag name).
 
-    At most ``MAX_LOG_PER_FLAG`` entries per flag, then one summary entry.
+    At most ``MAX_LOG_PER_FLAG`` entries per flag, then one summary entry. ``changes``
+    holds each flag's change indices if they are known already (:attr:`Layout.changes`);
+    a flag missing from it has them found here.
     """
     events = []
+    changes = changes or {}
     for name in sorted(flags):
-        f = np.asarray(flags[name], dtype=bool).astype(np.int8)
+        f = np.asarray(flags[name], dtype=bool).ravel()
         if f.size == 0:
             continue
-        change = np.diff(f, prepend=np.int8(0))
-        idx = np.flatnonzero(change)
-        for i in idx[:MAX_LOG_PER_FLAG]:
-            raised = bool(change[i] > 0)
+        idx = changes.get(name)
+        if idx is None:
+            idx = flag_changes(f)
+        shown = idx[:MAX_LOG_PER_FLAG + 1].tolist()
+        at = time[idx[:MAX_LOG_PER_FLAG + 1]].tolist()
+        for i, t_i, raised in zip(shown[:MAX_LOG_PER_FLAG], at, f[shown[:MAX_LOG_PER_FLAG]],
+                                  strict=False):
             what = "raised" if raised else "cleared"
-            events.append((i, name, f"{name} {what} at t = {time[i]:.6g} s",
+            events.append((i, name, f"{name} {what} at t = {t_i:.6g} s",
                            "WARN" if raised else "INFO"))
         if idx.size > MAX_LOG_PER_FLAG:
-            i = idx[MAX_LOG_PER_FLAG]
-            events.append((i, name, f"{name} changed {idx.size - MAX_LOG_PER_FLAG} more "
-                           f"times from t = {time[i]:.6g} s (not logged; see /faults/{name})",
-                           "INFO"))
+            events.append((shown[-1], name, f"{name} changed {idx.size - MAX_LOG_PER_FLAG} "
+                           f"more times from t = {at[-1]:.6g} s (not logged; see "
+                           f"/faults/{name})", "INFO"))
     events.sort(key=lambda e: (e[0], e[1]))
     times = np.array([time[e[0]] for e in events], dtype=float)
     return times, [e[2] for e in events], [e[3] for e in events]
@@ -208,11 +214,17 @@ def _params_document(params: dict, scenario: str) -> tuple[dict, str]:
 
 def _write_params(rec, params: dict, scenario: str) -> None:
     """Log the run's parameters once, as static AnyValues and a JSON TextDocument."""
+    import pyarrow as pa
+
     rr = import_rerun()
     scalars, text = _params_document(params, scenario)
     # AnyValues for the top-level scalars (seed, scenario, version, Ts ...) and the
     # TextDocument for everything: a component per nested leaf costs ~0.5 ms each.
     values = {k.replace(":", "_") or "_": v for k, v in sorted(scalars.items())}
+    try:  # one-element Arrow arrays: half the time of rerun's own parsing of each value
+        values = {k: pa.array([v]) for k, v in values.items()}
+    except (pa.ArrowException, OverflowError):  # an int beyond 64 bits: rerun's own way
+        pass
     rec.log(
         "params",
         rr.AnyValues(**values),
@@ -340,7 +352,7 @@ def write_result(rec, result: RunResult, scenario: str, layout: Layout | None = 
                     scalars=np.column_stack([layout.series[m] for m in members]))
             rec.send_columns(entity, indexes=indexes, columns=column, strict=True)
     count = len(groups)
-    ev_t, ev_text, ev_level = _flag_events(t, result.flags)
+    ev_t, ev_text, ev_level = _flag_events(t, result.flags, layout.changes)
     if ev_t.size:
         rec.send_columns(
             LOG_ENTITY,
