@@ -179,9 +179,23 @@ MAX_LOG_PER_FLAG = 50
 
 
 def flag_changes(values) -> np.ndarray:
-    """Sample indices where a fault flag changes: raised or cleared [-].
+    """Sample indices where a fault flag changes: raised or cleared.
 
-    A flag already active at the first sample counts as raised there (index 0).
+    Parameters
+    ----------
+    values : array_like of bool
+        The flag at every sample (1-D) [-].
+
+    Returns
+    -------
+    numpy.ndarray
+        The indices, ascending; a flag already active at the first sample counts as
+        raised there (index 0) [-].
+
+    Examples
+    --------
+    >>> flag_changes([True, True, False, True]).tolist()
+    [0, 2, 3]
     """
     f = np.asarray(values, dtype=bool).ravel()
     idx = np.flatnonzero(f[1:] != f[:-1]) + 1

@@ -129,15 +129,15 @@ def _flag_events(time: np.ndarray, flags: dict, changes: dict | None = None):
         idx = changes.get(name)
         if idx is None:
             idx = flag_changes(f)
-        shown = idx[:MAX_LOG_PER_FLAG + 1].tolist()
-        at = time[idx[:MAX_LOG_PER_FLAG + 1]].tolist()
-        for i, t_i, raised in zip(shown[:MAX_LOG_PER_FLAG], at, f[shown[:MAX_LOG_PER_FLAG]],
-                                  strict=False):
+        head = idx[:MAX_LOG_PER_FLAG + 1]
+        rows, at = head.tolist(), time[head].tolist()
+        logged = head[:MAX_LOG_PER_FLAG]
+        for i, t_i, raised in zip(rows, at, f[logged].tolist(), strict=False):
             what = "raised" if raised else "cleared"
             events.append((i, name, f"{name} {what} at t = {t_i:.6g} s",
                            "WARN" if raised else "INFO"))
         if idx.size > MAX_LOG_PER_FLAG:
-            events.append((shown[-1], name, f"{name} changed {idx.size - MAX_LOG_PER_FLAG} "
+            events.append((rows[-1], name, f"{name} changed {idx.size - MAX_LOG_PER_FLAG} "
                            f"more times from t = {at[-1]:.6g} s (not logged; see "
                            f"/faults/{name})", "INFO"))
     events.sort(key=lambda e: (e[0], e[1]))
@@ -213,7 +213,13 @@ def _params_document(params: dict, scenario: str) -> tuple[dict, str]:
 
 
 def _write_params(rec, params: dict, scenario: str) -> None:
-    """Log the run's parameters once, as static AnyValues and a JSON TextDocument."""
+    """Log the run's parameters once, as static AnyValues and a JSON TextDocument.
+
+    Each AnyValues scalar is handed to rerun as a one-element Arrow array of its own type:
+    rerun's parsing of plain Python values keeps the first Arrow type it saw for a name in
+    the process, and drops (with a warning) a later run's value of another type (an int
+    gain in one run, a float in the next).
+    """
     import pyarrow as pa
 
     rr = import_rerun()
@@ -221,7 +227,7 @@ def _write_params(rec, params: dict, scenario: str) -> None:
     # AnyValues for the top-level scalars (seed, scenario, version, Ts ...) and the
     # TextDocument for everything: a component per nested leaf costs ~0.5 ms each.
     values = {k.replace(":", "_") or "_": v for k, v in sorted(scalars.items())}
-    try:  # one-element Arrow arrays: half the time of rerun's own parsing of each value
+    try:  # also half the time of rerun's own parsing
         values = {k: pa.array([v]) for k, v in values.items()}
     except (pa.ArrowException, OverflowError):  # an int beyond 64 bits: rerun's own way
         pass
