@@ -25,6 +25,18 @@ def test_inverse_is_exact(y):
     assert table_value(tab, table_inverse(tab, y)) == pytest.approx(y, rel=1e-12)
 
 
+def test_inverse_meets_the_cubic_to_rounding_everywhere():
+    tab = cubic_table(X, Y)
+    ys = np.linspace(1e-3, 600.0 - 1e-3, 4001)
+    back = np.array([table_value(tab, table_inverse(tab, y)) for y in ys])
+    assert np.max(np.abs(back - ys) / ys) <= 8 * np.finfo(float).eps
+
+
+def test_a_node_value_inverts_to_its_node():
+    tab = cubic_table(X, Y)
+    assert [table_inverse(tab, y) for y in Y] == list(X)
+
+
 def test_outside_the_nodes_the_ends_hold():
     tab = cubic_table(X, Y)
     assert table_value(tab, -5.0) == 0.0 and table_value(tab, 150.0) == 600.0

@@ -163,7 +163,7 @@ import numpy as np
 from numba import njit
 
 from ..core.blocks import Block, fields
-from ..core.tables import table_inverse, table_value
+from ..core.tables import segment_value, table_inverse, table_segment, table_value
 from ..core.validate import check_finite, check_in_range, check_nonnegative, check_positive
 from ..models.cv import (
     BUTTERFLY_FL,
@@ -329,16 +329,25 @@ def _row_at(tab, row, x):
         return tab[row, 0]
     if x >= tab[0, n - 1]:
         return tab[row, n - 1]
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) >> 1
-        if x >= tab[0, mid]:
-            lo = mid
-        else:
-            hi = mid
-    w = (x - tab[0, lo]) / (tab[0, hi] - tab[0, lo])
-    return tab[row, lo] + w * (tab[row, hi] - tab[row, lo])
+    i = table_segment(tab, x)
+    w = (x - tab[0, i]) / (tab[0, i + 1] - tab[0, i])
+    return tab[row, i] + w * (tab[row, i + 1] - tab[row, i])
+
+
+@njit(cache=True, inline="always")
+def _model_at(tab, x):
+    """(Ĉv [US Cv], F_L [-], σ [-]) of the controller's table at opening x, one segment
+    search for the three: the fitted Cv as :func:`~valvelib.core.tables.table_value`,
+    rows 4 and 3 linear between the nodes as :func:`_row_at`."""
+    n = tab.shape[1]
+    if x <= tab[0, 0]:
+        return tab[1, 0], tab[4, 0], tab[3, 0]
+    if x >= tab[0, n - 1]:
+        return tab[1, n - 1], tab[4, n - 1], tab[3, n - 1]
+    i = table_segment(tab, x)
+    w = (x - tab[0, i]) / (tab[0, i + 1] - tab[0, i])
+    return (segment_value(tab, i, x), tab[4, i] + w * (tab[4, i + 1] - tab[4, i]),
+            tab[3, i] + w * (tab[3, i + 1] - tab[3, i]))
 
 
 @njit(cache=True)
@@ -444,7 +453,7 @@ def _command(q_ref, p1, p2, dp, dpf, x_meas, fl_meas, c, m, tab):
         cv_cmd = min(max(cv_cmd, cv_ss / c.cv_exc), cv_ss * c.cv_exc)
     if math.isfinite(ceiling):
         cv_floor = qc / eq4_flow(1.0, ceiling, c.sg)
-        trim = math.exp(-m.guard_trim)
+        trim = math.exp(-m.guard_trim) if m.guard_trim != 0.0 else 1.0
         if cv_cmd > cv_floor * trim:
             m.guard_trim = 0.0
             trim = 1.0
@@ -526,14 +535,14 @@ def _sensorless_step(q_ref, p1, p2, theta_m, fp, fm, tab):
         dpf = m.dpf
         # Eq. 4 validity (the soft meter's core): reverse flow below −dp_min, a Δp too low
         # to use, the IEC 60534-2-1 choked limit on the measured pressures
-        fl = _row_at(tab, 4, x_meas)          # F_L, or F_LP/F_P between reducers
+        # the fitted Cv, F_L (or F_LP/F_P between reducers) and σ at the measured opening
+        cv_meas, fl, sigma = _model_at(tab, x_meas)
         valid = eq4_validity(dpf, choke_dp(p1 + c.patm, c.pv_ff, fl), c.dp_min, -c.dp_min)
         if valid & EQ4_CHOKED:
             bits |= _B_CHOKE
         if valid & (EQ4_REVERSE_FLOW | EQ4_DP_LOW):
             bits |= _B_REV if valid & EQ4_REVERSE_FLOW else _B_DPLOW
             hold = True
-        cv_meas = table_value(tab, x_meas)
         qhat = eq4_flow(cv_meas, dpf, c.sg)          # Eq. 4
         m.qhat = qhat
         if m.qhat_slow == 0.0:
@@ -550,7 +559,7 @@ def _sensorless_step(q_ref, p1, p2, theta_m, fp, fm, tab):
             m.residual = res
             # a relative error ε of Q̂ moves the residual by 2ε·k_down·Q̂²: the threshold
             # covers the model's stated uncertainty σ(x) at this opening
-            thr = c.drift_thr + c.drift_k * 2.0 * _row_at(tab, 3, x_meas) * c.k_down * qs * qs
+            thr = c.drift_thr + c.drift_k * 2.0 * sigma * c.k_down * qs * qs
             m.drift_limit = thr
             if m.steady_cnt >= c.steady_n and qs >= c.drift_qmin:
                 if abs(res) > thr:

@@ -152,7 +152,50 @@ def table_value(tab, x):
         return tab[1, 0]
     if x >= tab[0, n - 1]:
         return tab[1, n - 1]
-    return _hermite(tab, _segment(tab, 0, x), x)
+    return segment_value(tab, table_segment(tab, x), x)
+
+
+@njit(cache=True, inline="always")
+def table_segment(tab, x):
+    """Index i of the segment [x_i, x_{i+1}) holding x, within 0..n-2 [-].
+
+    The one search of :func:`table_value`, for a kernel that reads several rows of a
+    table at one abscissa (:func:`segment_value` for the cubic, a linear row beside it).
+
+    Parameters
+    ----------
+    tab : numpy.ndarray
+        (r, n) table, r >= 3, abscissae in row 0.
+    x : float
+        Abscissa within the nodes [unit of x].
+
+    Returns
+    -------
+    int
+        Segment index [-].
+    """
+    return _segment(tab, 0, x)
+
+
+@njit(cache=True, inline="always")
+def segment_value(tab, i, x):
+    """The cubic Hermite value of segment ``i`` (:func:`table_segment`) at x [unit of y].
+
+    Parameters
+    ----------
+    tab : numpy.ndarray
+        (r, n) table, r >= 3 (abscissae, values, slopes).
+    i : int
+        Segment index, 0..n-2 [-].
+    x : float
+        Abscissa [unit of x].
+
+    Returns
+    -------
+    float
+        Value [unit of y]; :func:`table_value` is this at its segment inside the nodes.
+    """
+    return _hermite(tab, i, x)
 
 
 @njit(cache=True)
@@ -182,9 +225,13 @@ def table_slope(tab, x):
 def table_inverse(tab, y):
     """The x at which a monotone increasing table passes y (its ends outside) [unit of x].
 
-    Bisection on the node values finds the segment, then Newton steps on that segment's
-    cubic, safeguarded by bisection, solve it to 1e-14 of the segment width: the exact
-    inverse of :func:`table_value` for a monotone table (PCHIP of increasing data).
+    The node values give the segment; on it the Hermite cubic is written in powers of
+    the segment's own abscissa t = (x − x_i)/(x_{i+1} − x_i),
+    y(t) = y_i + t·(m_i + t·(3Δy − 2m_i − m_{i+1} + t·(m_i + m_{i+1} − 2Δy))) with the
+    slopes m scaled to the segment, and Newton steps in t, safeguarded by bisection,
+    solve it until the cubic meets y within a few ulps of y (or the step is below 1e-14
+    of the segment): the inverse of :func:`table_value` for a monotone table (PCHIP of
+    increasing data) to rounding.
 
     Parameters
     ----------
@@ -207,33 +254,41 @@ def table_inverse(tab, y):
     a = tab[0, i]
     b = tab[0, i + 1]
     ya = tab[1, i]
-    yb = tab[1, i + 1]
-    if yb <= ya:
+    dy = tab[1, i + 1] - ya
+    if dy <= 0.0:
         return a
-    x = a + (b - a) * (y - ya) / (yb - ya)
-    tol = 1e-14 * (b - a)
+    dx = b - a
+    c1 = dx * tab[2, i]
+    m1 = dx * tab[2, i + 1]
+    c2 = 3.0 * dy - 2.0 * c1 - m1
+    c3 = c1 + m1 - 2.0 * dy
+    target = y - ya
     # solved once the cubic meets y within a few ulps of y (closer is below rounding)
     ftol = 4.0 * _EPS * abs(y)
+    t = target / dy
+    lo = 0.0
+    hi = 1.0
     for _ in range(60):
-        f = _hermite(tab, i, x) - y
+        f = t * (c1 + t * (c2 + t * c3)) - target
         if abs(f) <= ftol:
-            return x
+            break
         if f > 0.0:
-            b = x
+            hi = t
         else:
-            a = x
-        d = _hermite_slope(tab, i, x)
-        xn = x - f / d if d > 0.0 else 0.5 * (a + b)
-        if not (a < xn < b):
+            lo = t
+        d = c1 + t * (2.0 * c2 + 3.0 * c3 * t)
+        tn = t - f / d if d > 0.0 else 0.5 * (lo + hi)
+        if not (lo < tn < hi):
             # a Newton step past the bracket goes to its nearer end (a root at a node is
-            # then found at once, not by halving); bisection if x is already there
-            xn = min(max(xn, a), b)
-            if xn == x:
-                xn = 0.5 * (a + b)
-        if abs(xn - x) <= tol:
-            return xn
-        x = xn
-    return x
+            # then found at once, not by halving); bisection if t is already there
+            tn = min(max(tn, lo), hi)
+            if tn == t:
+                tn = 0.5 * (lo + hi)
+        if abs(tn - t) <= 1e-14:
+            t = tn
+            break
+        t = tn
+    return min(max(a + t * dx, a), b)
 
 
 def table_values(tab, x) -> np.ndarray:

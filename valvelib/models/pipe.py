@@ -35,7 +35,7 @@ GRAVITY = 9.80665
 LOW_FRICTION_FACTOR = 0.02
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def friction_factor_sj(re, rel_rough):
     """Darcy friction factor: Swamee-Jain (turbulent), 64/Re (laminar), blended 2000-4000 [-].
 
@@ -96,7 +96,7 @@ def pipe_dp(q, length, k_minor, d, rho, mu, roughness):
     return (f * length / d + k_minor) * 0.5 * rho * v * abs(v)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pump_dp(q, speed, h0, kp, rho):
     """Pressure rise of the pump, ρ·g·(H₀·s·|s| − k_p·Q·|Q|) [Pa] (affinity laws).
 

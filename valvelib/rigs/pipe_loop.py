@@ -124,7 +124,7 @@ def true_cv(opening, r, tab):
     return r[0].cv_scale * table_value(tab, x)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def valve_law_dp(q, cv, fl, p1_abs, r):
     """Pressure drop across the valve at flow q [Pa]: Eq. 1 as the valve's law, choked beyond IEC.
 
@@ -163,7 +163,7 @@ def column_terms(q, speed, r):
     return rise, loss_u, loss_d
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _loop_terms(q, cv, fl, column, r):
     """(f, p1, p2, dp_valve, p1_abs_static, df/dq) of the loop at flow q with its
     :func:`column_terms` ``column`` (see loop_state)."""

@@ -179,6 +179,11 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
     tau = 0.0
     fr = 0.0
     row = 0
+    # periods left to the next flow-controller sample and the next logged row: countdowns
+    # instead of k % every, two integer divisions a period fewer
+    fc_left = 0
+    log_left = 0
+    has_faults = faults.shape[0] > 0
     x_open = opening_of_angle(x[0])
     cv = true_cv(x_open, rig_p, rig_tab)
     fl = table_value(rig_fl, x_open)
@@ -193,12 +198,15 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
         f, p1t, p2t, dpv, p1abs = loop_state_at(q, cv, fl, column, rig_p)
         choked = dpv > choke_dp(p1abs, rig.pv_ff, fl)
         # 1. pressure meters (1 kHz = every period)
-        p1m = apply_faults(instrument_read(p1t, rng.standard_normal(), m1_p), 0, t, faults, frozen)
-        p2m = apply_faults(instrument_read(p2t, rng.standard_normal(), m2_p), 1, t, faults, frozen)
+        p1m = instrument_read(p1t, rng.standard_normal(), m1_p)
+        p2m = instrument_read(p2t, rng.standard_normal(), m2_p)
         angle_fault = False
-        for i in range(faults.shape[0]):
-            if int(faults[i].kind) == _ANGLE_NAN and faults[i].start <= t < faults[i].end:
-                angle_fault = True
+        if has_faults:
+            p1m = apply_faults(p1m, 0, t, faults, frozen)
+            p2m = apply_faults(p2m, 1, t, faults, frozen)
+            for i in range(faults.shape[0]):
+                if int(faults[i].kind) == _ANGLE_NAN and faults[i].start <= t < faults[i].end:
+                    angle_fault = True
         # verification prediction, Eq. 4 from the instantaneous readings
         dpm = p1m - p2m - pred.dp_zero
         if math.isfinite(dpm) and math.isfinite(y_last):
@@ -209,9 +217,11 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
             q_pred_win = q_pred
             dp_win = dpm
         # 2. flow controller, with the readings it declared (NaN for the others)
-        if k % fc_every == 0:
+        if fc_left == 0:
+            fc_left = fc_every
             mask_readings(rd, fc_use, p1m, p2m, y_last, qm)
             theta_ref = flow_update(setpoint[k], rd, fc_p, fm, fc_tab)
+        fc_left -= 1
         flags_acc |= int(fm[0].flags)
         # 5. flow meter window (mean of the flow over its period)
         q_acc += q
@@ -229,7 +239,8 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
             dp_acc = 0.0
             n_acc = 0
             meter_new = 1.0
-        if k % log_every == 0:
+        if log_left == 0:
+            log_left = log_every
             o = out[row]
             o.t = t
             o.theta_ref = theta_ref
@@ -258,6 +269,7 @@ def simulate_flow_arrays(rig_p, rig_tab, rig_fl, plant, pos_p, sens_p, fc_p, fc_
             flags_acc = 0
             meter_new = 0.0
             row += 1
+        log_left -= 1
         # 3. position loop, one period
         tau, y, fr = position_period(x, cm, pos_p, sens_p, plant, theta_ref, 0.0, 0.0, dpv,
                                      rng.standard_normal(), angle_fault, n_sub, k_plant)

@@ -148,6 +148,12 @@ def _case_from_scenarios(sc, name, duration, seed, plant=None):
     return _Case(run, float(full_scale), name, float(dur))
 
 
+#: Tasks per worker of a batch's default chunking: enough that the last tasks, which
+#: leave the other workers idle, are short (1000 runs of 10 s on 2 workers: 21 runs,
+#: about 0.1 s, a task; 8 a worker left up to 0.3 s of one core idle at the end).
+TASKS_PER_WORKER = 24
+
+
 # Cases by key in this process: the batch's own case while it runs locally, and the cases
 # a worker process rebuilt from a task's (scenario, duration, seed).
 _CASES: OrderedDict = OrderedDict()
@@ -352,7 +358,8 @@ def montecarlo(scenario="flow_steps", n=1000, variations=None, seed=0, workers=2
         Valid region of the prediction error: Δp >= this fraction of the pressure
         meters' span [1].
     chunk : int, optional
-        Runs per task, >= 1 (default: the runs split in about 8 tasks per worker).
+        Runs per task, >= 1 (default: the runs split in about :data:`TASKS_PER_WORKER`
+        tasks per worker).
     executor : {"thread", "process"} or concurrent.futures.Executor
         Thread pool over the ``nogil`` kernels (default), a ``fork`` process pool, or any
         Executor, e.g. ``dask.distributed.Client(...).get_executor()`` for a cluster
@@ -447,7 +454,7 @@ def montecarlo(scenario="flow_steps", n=1000, variations=None, seed=0, workers=2
     dp_min = dp_min_fraction * span
     window = max(1, int(round(run.mf_every / run.log_every)))
     if chunk is None:
-        chunk = max(1, math.ceil(runs / (8 * workers)))
+        chunk = max(1, math.ceil(runs / (TASKS_PER_WORKER * workers)))
     chunk = check_int_at_least(chunk, "chunk", 1)
     if isinstance(scenario, FlowRun):
         key, spec = ("run", next(_TOKENS)), None
@@ -520,7 +527,7 @@ def _over_plants(scenario, n, variations, seed, workers, progress, duration, ski
     runs = n * len(plants)
     var, keys = random_design(groups, ranges, runs, seed)
     window = max(1, int(round(base.run.mf_every / base.run.log_every)))
-    chunk = max(1, math.ceil(runs / (8 * workers))) if chunk is None else \
+    chunk = max(1, math.ceil(runs / (TASKS_PER_WORKER * workers))) if chunk is None else \
         check_int_at_least(chunk, "chunk", 1)
     chunk = min(chunk, n)
     keyed, tasks = {}, []
