@@ -764,35 +764,44 @@ def _engine_row(loop, ref, repeat, label, log):
             "reference": "sampled-data Radau 1e-10"}
 
 
-def _montecarlo_timing(duration, n, workers, log, check_n_sub=10):
+def _montecarlo_timing(duration, n, workers, log, check_n_sub=10, repeats=3):
     """Time ``montecarlo("flow_steps", n)`` on threads and on processes (its defaults).
 
-    Also checks that both executors give identical metrics, and for 10 s runs (what the
-    tolerances were made for) compares the per-run metrics with a batch at
-    ``check_n_sub`` substeps (the engine's default) against
-    :data:`valvelib.studies.montecarlo.N_SUB_TOLERANCE`.
+    Each executor runs the batch ``repeats`` times, the two interleaved; its figure is the
+    fastest of them (the run least slowed by the rest of the machine, as ``timeit``
+    takes), and every time is kept. Also checks that both executors and every repeat give
+    identical metrics, and for 10 s runs (what the tolerances were made for) compares the
+    per-run metrics with a batch at ``check_n_sub`` substeps (the engine's default)
+    against :data:`valvelib.studies.montecarlo.N_SUB_TOLERANCE`.
 
     Returns
     -------
     dict
-        ``wall_s`` per executor [s], ``n_sub``, ``executors_agree``, and ``check``: the
-        largest per-run difference of each metric from the ``check_n_sub`` batch, its
-        tolerance and whether every metric is within it.
+        ``wall_s`` per executor (the fastest repeat) [s], ``wall_runs_s`` per executor
+        (every repeat) [s], ``n_sub``, ``executors_agree``, and ``check``: the largest
+        per-run difference of each metric from the ``check_n_sub`` batch, its tolerance
+        and whether every metric is within it.
     """
     from valvelib.studies.montecarlo import N_SUB_TOLERANCE, montecarlo
 
     montecarlo("flow_steps", n=2, duration=duration, workers=1, progress=False)  # warm-up
-    walls, batches = {}, {}
-    for executor in ("thread", "process"):
-        mc = montecarlo("flow_steps", n=n, duration=duration, workers=workers,
-                        executor=executor, progress=None)
-        walls[executor], batches[executor] = mc.wall_time, mc
-        log(f"  montecarlo {n} x {duration:g} s, {workers} {executor} workers, {mc.n_sub} "
-            f"substeps: {mc.wall_time:.2f} s (p95 flow prediction error "
-            f"{mc.percentiles()['p95']:.2f} % of reading)")
+    runs, batches = {"thread": [], "process": []}, {}
+    agree = True
+    for _ in range(repeats):
+        for executor in runs:
+            mc = montecarlo("flow_steps", n=n, duration=duration, workers=workers,
+                            executor=executor, progress=None)
+            runs[executor].append(mc.wall_time)
+            first = batches.setdefault(executor, mc)
+            agree &= all(np.array_equal(first.metrics[k], mc.metrics[k], equal_nan=True)
+                         for k in mc.metrics)
+            log(f"  montecarlo {n} x {duration:g} s, {workers} {executor} workers, "
+                f"{mc.n_sub} substeps: {mc.wall_time:.2f} s (p95 flow prediction error "
+                f"{mc.percentiles()['p95']:.2f} % of reading)")
+    walls = {executor: float(min(times)) for executor, times in runs.items()}
     a, b = batches["thread"], batches["process"]
-    agree = all(np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True) for k in a.metrics)
-    out = {"wall_s": walls, "n_sub": a.n_sub, "executors_agree": agree}
+    agree &= all(np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True) for k in a.metrics)
+    out = {"wall_s": walls, "wall_runs_s": runs, "n_sub": a.n_sub, "executors_agree": agree}
     if a.n_sub != check_n_sub and duration == 10.0:
         ref = montecarlo("flow_steps", n=n, duration=duration, workers=workers,
                          n_sub=check_n_sub, progress=None)
@@ -1150,7 +1159,8 @@ def format_table(report: dict) -> str:
     if mc is not None:
         m = report["montecarlo"]
         lines.append(f"Monte Carlo 1000 x 10 s ({m['n_sub']} substeps, {m['workers']} "
-                     f"{m['best_executor']} workers): {mc:.2f} s wall"
+                     f"{m['best_executor']} workers): {mc:.2f} s wall, the fastest of "
+                     f"{', '.join(f'{t:.2f}' for t in m['wall_runs_s'][m['best_executor']])}"
                      f"{goal('montecarlo_1000x10s_wall_s')}")
         check = m.get("check")
         if check is not None:

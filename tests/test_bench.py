@@ -8,6 +8,7 @@ from bench import (
     GOALS,
     RMS_GOAL,
     SUBSTEP_LADDER,
+    _montecarlo_timing,
     _tune_substeps,
     benchmark_loop,
     continuous_loop_rhs,
@@ -124,3 +125,12 @@ def test_command_line_writes_the_report_keys(tmp_path, monkeypatch, capsys):
         assert "cores" in goal["machine"] and goal["goal"].startswith(("<=", ">="))
     assert "valvelib.sim.position" in capsys.readouterr().out
     assert "python-control RK45" in format_table(report)
+
+
+def test_montecarlo_timing_keeps_every_repeat_and_takes_the_fastest():
+    lines = []
+    out = _montecarlo_timing(0.5, 4, 2, lines.append, repeats=2)
+    for executor in ("thread", "process"):
+        runs = out["wall_runs_s"][executor]
+        assert len(runs) == 2 and out["wall_s"][executor] == min(runs)
+    assert out["executors_agree"] and len(lines) == 4
