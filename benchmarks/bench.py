@@ -768,8 +768,7 @@ def _montecarlo_timing(duration, n, workers, log, check_n_sub=10, repeats=3):
     """Time ``montecarlo("flow_steps", n)`` on threads and on processes (its defaults).
 
     Each executor runs the batch ``repeats`` times, the two interleaved; its figure is the
-    fastest of them (the run least slowed by the rest of the machine, as ``timeit``
-    takes), and every time is kept. Also checks that both executors and every repeat give
+    median of them, and every time is kept. Also checks that both executors and every repeat give
     identical metrics, and for 10 s runs (what the tolerances were made for) compares the
     per-run metrics with a batch at ``check_n_sub`` substeps (the engine's default)
     against :data:`valvelib.studies.montecarlo.N_SUB_TOLERANCE`.
@@ -777,7 +776,7 @@ def _montecarlo_timing(duration, n, workers, log, check_n_sub=10, repeats=3):
     Returns
     -------
     dict
-        ``wall_s`` per executor (the fastest repeat) [s], ``wall_runs_s`` per executor
+        ``wall_s`` per executor (the median of its repeats) [s], ``wall_runs_s`` per executor
         (every repeat) [s], ``n_sub``, ``executors_agree``, and ``check``: the largest
         per-run difference of each metric from the ``check_n_sub`` batch, its tolerance
         and whether every metric is within it.
@@ -798,7 +797,7 @@ def _montecarlo_timing(duration, n, workers, log, check_n_sub=10, repeats=3):
             log(f"  montecarlo {n} x {duration:g} s, {workers} {executor} workers, "
                 f"{mc.n_sub} substeps: {mc.wall_time:.2f} s (p95 flow prediction error "
                 f"{mc.percentiles()['p95']:.2f} % of reading)")
-    walls = {executor: float(min(times)) for executor, times in runs.items()}
+    walls = {executor: float(np.median(times)) for executor, times in runs.items()}
     a, b = batches["thread"], batches["process"]
     agree &= all(np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True) for k in a.metrics)
     out = {"wall_s": walls, "wall_runs_s": runs, "n_sub": a.n_sub, "executors_agree": agree}
@@ -1159,7 +1158,7 @@ def format_table(report: dict) -> str:
     if mc is not None:
         m = report["montecarlo"]
         lines.append(f"Monte Carlo 1000 x 10 s ({m['n_sub']} substeps, {m['workers']} "
-                     f"{m['best_executor']} workers): {mc:.2f} s wall, the fastest of "
+                     f"{m['best_executor']} workers): {mc:.2f} s wall, the median of "
                      f"{', '.join(f'{t:.2f}' for t in m['wall_runs_s'][m['best_executor']])}"
                      f"{goal('montecarlo_1000x10s_wall_s')}")
         check = m.get("check")

@@ -127,10 +127,10 @@ def test_command_line_writes_the_report_keys(tmp_path, monkeypatch, capsys):
     assert "python-control RK45" in format_table(report)
 
 
-def test_montecarlo_timing_keeps_every_repeat_and_takes_the_fastest():
+def test_montecarlo_timing_keeps_every_repeat_and_takes_their_median():
     lines = []
     out = _montecarlo_timing(0.5, 4, 2, lines.append, repeats=2)
     for executor in ("thread", "process"):
         runs = out["wall_runs_s"][executor]
-        assert len(runs) == 2 and out["wall_s"][executor] == min(runs)
+        assert len(runs) == 2 and out["wall_s"][executor] == pytest.approx(np.mean(runs))
     assert out["executors_agree"] and len(lines) == 4

@@ -8,7 +8,11 @@ import numpy as np
 import pytest
 
 from valvelib.controllers.flow import Commissioning
-from valvelib.controllers.sensorless import FLOW_CONTROLLER_PARAMETERS, SensorlessFlowController
+from valvelib.controllers.sensorless import (
+    FLOW_CONTROLLER_PARAMETERS,
+    SensorlessFlowController,
+    _model_at,
+)
 from valvelib.core.tables import table_inverse, table_value
 from valvelib.models.cv import N_CV, eq4_flow
 from valvelib.models.logistic import PAPER_CV, LogisticCv
@@ -51,6 +55,20 @@ def test_kernel_table_matches_eq2_and_its_inverse(x):
     cv = PAPER_CV.cv(x)
     assert table_value(tab, x) == pytest.approx(cv, rel=1e-7)
     assert table_inverse(tab, cv) == pytest.approx(PAPER_CV.opening(cv), abs=1e-6)
+
+
+def test_one_search_gives_the_fitted_cv_fl_and_sigma_of_the_opening(fc):
+    # Ĉv exactly as table_value, F_L and σ linear between the nodes with the ends held
+    tab = fc.cv_table()
+    nodes = tab[0]
+    xs = np.concatenate([nodes, np.nextafter(nodes, -np.inf), np.nextafter(nodes, np.inf),
+                         np.linspace(-5.0, 105.0, 2201)])
+    for x in xs:
+        cv, fl, sigma = _model_at(tab, float(x))
+        assert cv == table_value(tab, float(x))
+        assert fl == pytest.approx(np.interp(x, nodes, tab[4]), rel=1e-14, abs=1e-15)
+        assert sigma == pytest.approx(np.interp(x, nodes, tab[3]), rel=1e-14, abs=1e-15)
+    assert all(math.isnan(v) for v in _model_at(tab, math.nan))
 
 
 def test_params_record_holds_every_field(fc):

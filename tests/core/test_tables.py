@@ -4,7 +4,14 @@ import numpy as np
 import pytest
 from scipy.interpolate import PchipInterpolator
 
-from valvelib.core.tables import cubic_table, table_inverse, table_slope, table_value
+from valvelib.core.tables import (
+    cubic_table,
+    segment_value,
+    table_inverse,
+    table_segment,
+    table_slope,
+    table_value,
+)
 
 X = np.array([0.0, 10.0, 25.0, 40.0, 70.0, 100.0])
 Y = np.array([0.0, 2.0, 30.0, 110.0, 400.0, 600.0])
@@ -30,6 +37,14 @@ def test_inverse_meets_the_cubic_to_rounding_everywhere():
     ys = np.linspace(1e-3, 600.0 - 1e-3, 4001)
     back = np.array([table_value(tab, table_inverse(tab, y)) for y in ys])
     assert np.max(np.abs(back - ys) / ys) <= 8 * np.finfo(float).eps
+
+
+@pytest.mark.parametrize("x", [0.0, 3.3, 10.0, 17.0, 55.5, 99.9])
+def test_the_segment_and_its_cubic_are_table_value(x):
+    tab = cubic_table(X, Y)
+    i = table_segment(tab, x)
+    assert X[i] <= x < X[i + 1]
+    assert segment_value(tab, i, x) == table_value(tab, x)
 
 
 def test_a_node_value_inverts_to_its_node():

@@ -172,6 +172,22 @@ def test_sample_time_must_be_multiple_of_position_period(loop):
         simulate_flow(loop, fc, 0.01, 1.0, instruments=inst)
 
 
+def test_a_slower_controller_and_log_run_on_their_own_periods(loop):
+    # a 5 ms flow controller logged every 3 ms: rows at 0, 3, 6 ... ms, and the disk-angle
+    # reference changes only at the controller's samples (0, 5, 10 ... ms)
+    fc, inst = setup_flow_loop(loop, PAPER_CV, seed=0, sample_time=0.005)
+    fs = loop.full_scale_flow()
+    res = simulate_flow(loop, fc, (np.array([0.0, 0.2]), np.array([0.3, 0.6]) * fs), 0.6,
+                        instruments=inst, n_sub=1, log_interval=0.001)
+    sparse = simulate_flow(loop, fc, (np.array([0.0, 0.2]), np.array([0.3, 0.6]) * fs), 0.6,
+                           instruments=inst, n_sub=1, log_interval=0.003)
+    k = np.round(res.time / 0.001).astype(int)
+    moved = np.flatnonzero(np.diff(res["position/theta_ref"]) != 0.0) + 1
+    assert moved.size > 10 and np.all(k[moved] % 5 == 0)
+    np.testing.assert_allclose(sparse.time, np.arange(sparse.time.size) * 0.003, atol=1e-12)
+    np.testing.assert_array_equal(sparse["position/theta_ref"], res["position/theta_ref"][::3])
+
+
 # -- the flow meter reaches only a controller that declares it ------------------------------
 def _flow_meter_variants(inst):
     fm = inst.flow

@@ -4,7 +4,7 @@ A table is a float64 array of shape (3, n): node abscissae (strictly increasing)
 values and node slopes. Between nodes the curve is the cubic Hermite polynomial through
 the two nodes with their slopes; with the Fritsch-Carlson (PCHIP) slopes of scipy's
 ``PchipInterpolator`` (the default of :func:`cubic_table`) a monotone data set gives a
-monotone, C¹ curve, and :func:`table_inverse` is its exact inverse.
+monotone, C¹ curve, and :func:`table_inverse` is its inverse to rounding.
 
 The engines evaluate a valve's characteristic Cv(opening) (any
 :class:`~valvelib.models.cv.CvCharacteristic`, tabulated densely) and the disk's
@@ -31,7 +31,8 @@ register_cache_locator()  # numba's cache of the package, before any kernel is d
 #: Machine epsilon of float64.
 _EPS = 2.220446049250313e-16
 
-__all__ = ["cubic_table", "table_value", "table_slope", "table_inverse", "table_values"]
+__all__ = ["cubic_table", "table_value", "table_slope", "table_inverse", "table_values",
+           "table_segment", "segment_value"]
 
 
 def cubic_table(x, y, slopes=None) -> np.ndarray:

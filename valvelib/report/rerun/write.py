@@ -227,10 +227,11 @@ def _write_params(rec, params: dict, scenario: str) -> None:
     # AnyValues for the top-level scalars (seed, scenario, version, Ts ...) and the
     # TextDocument for everything: a component per nested leaf costs ~0.5 ms each.
     values = {k.replace(":", "_") or "_": v for k, v in sorted(scalars.items())}
-    try:  # also half the time of rerun's own parsing
-        values = {k: pa.array([v]) for k, v in values.items()}
-    except (pa.ArrowException, OverflowError):  # an int beyond 64 bits: rerun's own way
-        pass
+    for k, v in values.items():  # also half the time of rerun's own parsing
+        try:
+            values[k] = pa.array([v])
+        except (pa.ArrowException, OverflowError):  # an int beyond 64 bits: rerun's own way
+            pass
     rec.log(
         "params",
         rr.AnyValues(**values),
