@@ -330,7 +330,12 @@ def _row_at(tab, row, x):
     if x >= tab[0, n - 1]:
         return tab[row, n - 1]
     i = table_segment(tab, x)
-    w = (x - tab[0, i]) / (tab[0, i + 1] - tab[0, i])
+    return _between(tab, row, i, (x - tab[0, i]) / (tab[0, i + 1] - tab[0, i]))
+
+
+@njit(cache=True, inline="always")
+def _between(tab, row, i, w):
+    """Row ``row`` of the table linear in segment i, at the fraction w of its width."""
     return tab[row, i] + w * (tab[row, i + 1] - tab[row, i])
 
 
@@ -346,8 +351,7 @@ def _model_at(tab, x):
         return tab[1, n - 1], tab[4, n - 1], tab[3, n - 1]
     i = table_segment(tab, x)
     w = (x - tab[0, i]) / (tab[0, i + 1] - tab[0, i])
-    return (segment_value(tab, i, x), tab[4, i] + w * (tab[4, i + 1] - tab[4, i]),
-            tab[3, i] + w * (tab[3, i + 1] - tab[3, i]))
+    return segment_value(tab, i, x), _between(tab, 4, i, w), _between(tab, 3, i, w)
 
 
 @njit(cache=True)
